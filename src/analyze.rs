@@ -54,6 +54,10 @@ pub struct Args {
     /// Axes of the moments and derivatives.
     #[arg(long, value_enum, default_value = "body")]
     pub axes: AxesArg,
+    /// Velocity in the Kutta-Joukowski force, overriding the wing file's [vlm] force_velocity: `local` (with the
+    /// rotation omega x r) or `freestream` (the thesis's eq. 24: the rates enter only the boundary condition).
+    #[arg(long, value_enum)]
+    pub force_velocity: Option<ForceVelocityArg>,
     /// Also compute stability and control derivatives.
     #[arg(long)]
     pub derivatives: bool,
@@ -69,6 +73,12 @@ pub struct Args {
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
+pub enum ForceVelocityArg {
+    Local,
+    Freestream,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
 pub enum AxesArg {
     Body,
     Stability,
@@ -77,6 +87,10 @@ pub enum AxesArg {
 pub fn run(args: Args) -> Result<i32> {
     let opts = LoadOptions {
         cg_vlm: args.cg.as_ref().map(|v| [v[0], v[1], v[2]]),
+        force_velocity: args.force_velocity.map(|f| match f {
+            ForceVelocityArg::Local => aero::ForceVelocity::Local,
+            ForceVelocityArg::Freestream => aero::ForceVelocity::Freestream,
+        }),
     };
     let model = AeroModel::load(&args.wing, &opts)
         .with_context(|| format!("loading {}", args.wing.display()))?;

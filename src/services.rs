@@ -51,7 +51,7 @@ pub fn run(args: Args) -> Result<i32> {
     let naming = RunNaming::new(&args.run_id)?;
     let sched = scenario.schedule();
     let r = &scenario.rates;
-    let model = aero::AeroModel::load(&scenario.wing, &aero::LoadOptions { cg_vlm: None })
+    let model = aero::AeroModel::load(&scenario.wing, &aero::LoadOptions::default())
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut o = String::new();
     let _ = writeln!(o, "Run namespace (run id {:?}):", naming.run_id());

@@ -81,6 +81,27 @@ fn fg_wingx_02_is_dynamically_stable_in_pitch() {
     assert!(f["pitch_divergence"].is_null(), "{report}");
 }
 
+/// The verdict cell of the report's row for `scenario` whose quantity starts with `quantity`.
+fn verdict<'a>(report: &'a str, scenario: &str, quantity: &str) -> &'a str {
+    let prefix = format!("| {scenario} | {quantity}");
+    let line = report.lines().find(|l| l.starts_with(&prefix)).unwrap_or_else(|| panic!("no row {prefix}: {report}"));
+    line.trim_end_matches(" |").rsplit("| ").next().unwrap()
+}
+
+#[test]
+fn curve_flight_with_the_thesis_force_turns_both_ways_within_the_speed_band() {
+    // Tables 10-11 with the thesis's force (eq. 24): Figures 34-36 over the whole 60 s.
+    let (_, report) = validate("unstable-curve-flight", 60.0);
+    for q in ["turns", "max |sideslip|", "airspeed"] {
+        assert_eq!(verdict(&report, "unstable-curve-flight", &q.replace('|', "\\|")), "pass", "{q}: {report}");
+    }
+    // The same flight with the local velocity in the force (Nuri's default): the yaw rate's extra lift on the
+    // advancing half (Cl_r twice the thesis's) makes the spiral fast enough to bank past 45 deg within 40 s.
+    let (_, report) = validate("unstable-curve-flight-local", 40.0);
+    let row = report.lines().find(|l| l.starts_with("| unstable-curve-flight-local | departure")).expect("departure row");
+    assert!(row.contains("the spiral banks the wing to"), "{row}");
+}
+
 /// Named columns of a trajectory.csv (columns are found by header, docs/ARCHITECTURE.md).
 fn columns(csv: &str, names: &[&str]) -> Vec<Vec<f64>> {
     let mut lines = csv.lines();
@@ -164,7 +185,7 @@ fn lateral_modes_of_the_pid_flight_match_the_linear_model() {
     let num = |v: &Value| v.as_f64().unwrap();
     let cg: Vec<f64> = plan["cg_vlm"].as_array().unwrap().iter().map(num).collect();
     let wing = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("configs/wings/unstable.toml");
-    let model = aero::AeroModel::load(&wing, &aero::LoadOptions { cg_vlm: Some([cg[0], cg[1], cg[2]]) }).unwrap();
+    let model = aero::AeroModel::load(&wing, &aero::LoadOptions { cg_vlm: Some([cg[0], cg[1], cg[2]]), ..Default::default() }).unwrap();
     let mut ws = model.workspace();
     let point = aero::analysis::Point {
         speed,

@@ -57,6 +57,25 @@ pub struct VlmConfig {
     /// inviscid section moment, so adding the polar's full cm would count camber twice.
     #[serde(default)]
     pub profile_moment: bool,
+    /// Velocity in the Kutta-Joukowski force (see [`ForceVelocity`]). Default `local`.
+    #[serde(default)]
+    pub force_velocity: ForceVelocity,
+}
+
+/// The velocity that crosses a segment's circulation in the Kutta-Joukowski force `F = rho Gamma (V x l)`.
+/// The angular rates enter the boundary condition either way (thesis eq. 28); this chooses whether they also
+/// enter the force.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ForceVelocity {
+    /// The local velocity at the segment: CG translation, `omega x r` and the induced velocity (Katz & Plotkin
+    /// 12.3). The advancing wing of a yawing wing carries more lift: Cl_r close to the lifting-line CL/4.
+    #[default]
+    Local,
+    /// The CG translation plus the induced velocity, without `omega x r`: the thesis's force, eq. 24
+    /// (`rho V Gamma dy` with the flight speed V). A yaw rate then changes the lift only through the
+    /// circulation; on a planar wing it does not change it at all, so Cl_r comes from the winglets alone.
+    Freestream,
 }
 
 fn default_core() -> f64 {
@@ -73,6 +92,7 @@ impl Default for VlmConfig {
             core_fraction: default_core(),
             leg_core_fraction: default_leg_core(),
             profile_moment: false,
+            force_velocity: ForceVelocity::Local,
         }
     }
 }
@@ -382,14 +402,22 @@ flap = { hinge = 0.75, left = "l", right = "r" }
 
     #[test]
     fn aero_section_of_a_scenario() {
-        let t: toml::Table = toml::from_str("cg = [0.1, 0.0, 0.0]").unwrap();
-        let o = crate::LoadOptions::from_table(&t, Path::new("s.toml")).unwrap();
-        assert_eq!(o.cg_vlm, Some([0.1, 0.0, 0.0]));
-        let t: toml::Table = toml::from_str("cgx = 1").unwrap();
-        let msg = crate::LoadOptions::from_table(&t, Path::new("s.toml"))
-            .unwrap_err()
-            .to_string();
-        assert!(msg.contains("s.toml") && msg.contains("cgx"), "{msg}");
+        let t: toml::Table = toml::from_str("force_velocity = \"freestream\"").unwrap();
+        let o = crate::LoadOptions::from_table(Some(&t), Path::new("s.toml")).unwrap();
+        assert_eq!(o.force_velocity, Some(crate::ForceVelocity::Freestream));
+        assert_eq!(o.cg_vlm, None);
+        let none = crate::LoadOptions::from_table(None, Path::new("s.toml")).unwrap();
+        assert_eq!(none.force_velocity, None);
+        for (text, needle) in [
+            ("cg = [0.1, 0.0, 0.0]", "cg"),
+            ("force_velocity = \"fast\"", "fast"),
+        ] {
+            let t: toml::Table = toml::from_str(text).unwrap();
+            let msg = crate::LoadOptions::from_table(Some(&t), Path::new("s.toml"))
+                .unwrap_err()
+                .to_string();
+            assert!(msg.contains("s.toml") && msg.contains(needle), "{msg}");
+        }
     }
 
     #[test]

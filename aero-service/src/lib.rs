@@ -15,5 +15,6 @@ pub mod mesh;
 pub mod model;
 pub mod polar;
 
+pub use config::ForceVelocity;
 pub use error::AeroError;
 pub use model::{AeroLoads, AeroModel, Distribution, FlightCondition, LoadOptions, Reference, StripLoads, Workspace};

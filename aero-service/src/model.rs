@@ -30,7 +30,7 @@ use faer::Mat;
 use faer::dyn_stack::MemBuffer;
 use nalgebra::Vector3;
 
-use crate::config::WingConfig;
+use crate::config::{ForceVelocity, WingConfig};
 use crate::error::AeroError;
 use crate::influence::Influence;
 use crate::mesh::{Mesh, V3, rotate};
@@ -41,17 +41,26 @@ use crate::polar::{FlapBlend, PolarSet};
 pub struct LoadOptions {
     /// Moment reference point (the scenario's CG) in VLM axes, m; replaces the wing file's `[mass] cg`.
     pub cg_vlm: Option<[f64; 3]>,
+    /// Replaces the wing file's `[vlm] force_velocity`.
+    pub force_velocity: Option<ForceVelocity>,
 }
 
 impl LoadOptions {
-    /// Parse a scenario's `[aero]` table: `cg = [x, y, z]` (VLM axes, m, optional). Unknown keys are an error;
-    /// `source` names the scenario file in errors.
-    pub fn from_table(table: &toml::Table, source: &Path) -> Result<LoadOptions, AeroError> {
+    /// Parse a scenario's optional `[aero]` table: `force_velocity = "local" | "freestream"` (optional; the CG
+    /// comes from the scenario's `[mass]`, not from here). Unknown keys are an error; `source` names the
+    /// scenario file in errors.
+    pub fn from_table(
+        table: Option<&toml::Table>,
+        source: &Path,
+    ) -> Result<LoadOptions, AeroError> {
         #[derive(serde::Deserialize)]
         #[serde(deny_unknown_fields)]
         struct Section {
-            cg: Option<[f64; 3]>,
+            force_velocity: Option<ForceVelocity>,
         }
+        let Some(table) = table else {
+            return Ok(LoadOptions::default());
+        };
         let s: Section =
             toml::Value::Table(table.clone())
                 .try_into()
@@ -59,16 +68,15 @@ impl LoadOptions {
                     path: source.into(),
                     message: format!("[aero]: {e}"),
                 })?;
-        if let Some(cg) = s.cg
-            && cg.iter().any(|v| !v.is_finite())
-        {
-            return Err(AeroError::Invalid {
-                path: source.into(),
-                field: "aero.cg".into(),
-                problem: format!("must be finite, got {cg:?}"),
-            });
-        }
-        Ok(LoadOptions { cg_vlm: s.cg })
+        Ok(LoadOptions {
+            cg_vlm: None,
+            force_velocity: s.force_velocity,
+        })
+    }
+
+    /// The same options with the moment reference point set.
+    pub fn with_cg(self, cg_vlm: Option<[f64; 3]>) -> LoadOptions {
+        LoadOptions { cg_vlm, ..self }
     }
 }
 
@@ -224,6 +232,7 @@ pub struct AeroModel {
     /// The CPU has AVX: `evaluate` runs its AVX build.
     avx: bool,
     profile_moment: bool,
+    force_velocity: ForceVelocity,
     mass_table: toml::Table,
 }
 
@@ -405,7 +414,8 @@ impl AeroModel {
             });
         }
         let cg = V3::from(cg_arr);
-        let reduced = Self::reduce(&mesh, &influence, &cg);
+        let force_velocity = opts.force_velocity.unwrap_or(cfg.vlm.force_velocity);
+        let reduced = Self::reduce(&mesh, &influence, &cg, force_velocity);
         if reduced.t.iter().any(|v| !v.is_finite()) {
             return Err(AeroError::Singular {
                 path: path.into(),
@@ -417,7 +427,9 @@ impl AeroModel {
             .strips
             .iter()
             .map(|st| {
-                let Some(pi) = st.polar else { return usize::MAX };
+                let Some(pi) = st.polar else {
+                    return usize::MAX;
+                };
                 let key = (pi, st.surface);
                 blend_slots.iter().position(|k| *k == key).unwrap_or_else(|| {
                     blend_slots.push(key);
@@ -438,11 +450,17 @@ impl AeroModel {
             strip_slot,
             avx: cpu_has_avx(),
             profile_moment: cfg.vlm.profile_moment,
+            force_velocity,
             mass_table: cfg.mass.other.clone(),
         })
     }
 
-    fn reduce(mesh: &Mesh, inf: &Influence, cg: &V3) -> Reduced {
+    fn reduce(mesh: &Mesh, inf: &Influence, cg: &V3, force_velocity: ForceVelocity) -> Reduced {
+        // Onset basis velocities that enter the force: all six, or the translation alone (`Freestream`).
+        let force_inputs = match force_velocity {
+            ForceVelocity::Local => 6,
+            ForceVelocity::Freestream => 3,
+        };
         let n = mesh.panels.len();
         let n_phi = 1 + 2 * mesh.surfaces.len();
         let k_all = 6 * n_phi;
@@ -504,7 +522,7 @@ impl AeroModel {
                     rf[kk] += ek * x[kk];
                     rm[kk] += ek * xm[kk];
                 }
-                for m in 0..6 {
+                for m in 0..force_inputs {
                     let y = basis_velocity(m, &r).cross(&seg.l_vlm);
                     lf[k * 6 + m] += ek * y;
                     lm[k * 6 + m] += ek * r.cross(&y);
@@ -812,15 +830,20 @@ impl AeroModel {
         (f, m)
     }
 
-    /// Kutta-Joukowski force on surface segment `k` (thesis eq. 24, F = rho Gamma (V_local x l)), without the
-    /// rate x rate products: the force of the rotation-only circulation in the rotation-only local velocity is
-    /// subtracted (see the module doc). Needs `ws.gamma`, `ws.induced` and their `_rot` twins from `solve_lu`.
+    /// Kutta-Joukowski force on surface segment `k` (thesis eq. 24, F = rho Gamma (V x l), V as
+    /// `force_velocity` says), without the rate x rate products: the force of the rotation-only circulation in
+    /// the rotation-only velocity is subtracted (see the module doc). Needs `ws.gamma`, `ws.induced` and their
+    /// `_rot` twins from `solve_lu`.
     fn segment_force(&self, k: usize, s: &[f64; 6], ws: &Workspace, rho: f64) -> V3 {
         let seg = &self.influence.segments[k];
         let sum = |g: &[f64]| seg.sign * g[seg.first..seg.first + seg.count].iter().sum::<f64>();
         let r = seg.mid_vlm - self.cg;
-        let v = onset(s, &r) + V3::new(ws.induced[0][k], ws.induced[1][k], ws.induced[2][k]);
-        let v_rot = onset(&rotation_only(s), &r)
+        let (s_force, s_rot_force) = match self.force_velocity {
+            ForceVelocity::Local => (*s, rotation_only(s)),
+            ForceVelocity::Freestream => ([s[0], s[1], s[2], 0.0, 0.0, 0.0], [0.0; 6]),
+        };
+        let v = onset(&s_force, &r) + V3::new(ws.induced[0][k], ws.induced[1][k], ws.induced[2][k]);
+        let v_rot = onset(&s_rot_force, &r)
             + V3::new(
                 ws.induced_rot[0][k],
                 ws.induced_rot[1][k],

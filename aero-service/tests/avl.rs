@@ -123,3 +123,39 @@ fn derivatives_12x1() {
     rel("Cl_r", d.c_roll_r, 0.06424);
     rel("Cn_p", d.c_yaw_p, -0.01985);
 }
+
+/// The thesis's force (eq. 24, `ForceVelocity::Freestream`): the rates enter the boundary condition only. On a
+/// planar wing without incidence `omega x r` of a yaw rate lies in the wing's plane, so it changes no normal
+/// wash, no circulation and hence no force: Cl_r and Cn_r vanish exactly (with the local velocity they do not:
+/// AVL's Cl_r is 0.06424 on the twisted wing). A roll or pitch rate's `omega x r` is normal to the plane: it
+/// changes the circulation, and crossed with the spanwise bound legs it only adds a chordwise force, so Cl_p and
+/// Cm_q keep AVL's values.
+#[test]
+fn freestream_force_drops_the_yaw_rate_roll_of_a_planar_wing() {
+    let path = wing_path();
+    let load = |twist: Option<f64>, fv| {
+        let mut cfg = WingConfig::read(&path).unwrap();
+        cfg.partition[0].panels_chord = 1;
+        if let Some(t) = twist {
+            cfg.partition[0].twist_root_deg = t;
+            cfg.partition[0].twist_tip_deg = t;
+        }
+        let opts = LoadOptions { force_velocity: Some(fv), ..Default::default() };
+        AeroModel::from_config(cfg, &path, &opts).unwrap()
+    };
+    let derivs = |m: &AeroModel| {
+        let mut ws = m.workspace();
+        analysis::derivatives(m, &point(4.0, 0.0, [0.0; 3]), Axes::Body, &mut ws).unwrap()
+    };
+    let flat = derivs(&load(Some(0.0), aero::ForceVelocity::Freestream));
+    let flat_local = derivs(&load(Some(0.0), aero::ForceVelocity::Local));
+    eprintln!("flat, freestream: Cl_r {:e}, Cn_r {:e}; local: Cl_r {}", flat.c_roll_r, flat.c_yaw_r, flat_local.c_roll_r);
+    assert!(flat.c_roll_r.abs() < 1e-9 && flat.c_yaw_r.abs() < 1e-9, "Cl_r {} Cn_r {}", flat.c_roll_r, flat.c_yaw_r);
+    assert!(flat_local.c_roll_r > 0.03, "local velocity: Cl_r {}", flat_local.c_roll_r);
+    let m = load(None, aero::ForceVelocity::Freestream);
+    let mut ws = m.workspace();
+    let d = analysis::derivatives(&m, &point(1.0, 0.0, [0.0; 3]), Axes::Stability, &mut ws).unwrap();
+    for (name, got, avl) in [("Cl_p", d.c_roll_p, -0.5187), ("Cm_q", d.c_pitch_q, -0.5171), ("CL_alpha", d.c_lift_alpha, 4.638)] {
+        assert!((got - avl).abs() <= 0.01 * avl.abs(), "{name}: got {got:.6}, AVL {avl:.6} (1 %)");
+    }
+}

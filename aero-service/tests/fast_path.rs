@@ -4,19 +4,30 @@
 use std::path::Path;
 use std::sync::OnceLock;
 
-use aero::{AeroModel, FlightCondition, LoadOptions};
+use aero::{AeroModel, FlightCondition, ForceVelocity, LoadOptions};
 use nalgebra::Vector3;
 use proptest::prelude::*;
 
+fn load(force_velocity: ForceVelocity) -> AeroModel {
+    AeroModel::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/unstable-168.toml"),
+        &LoadOptions {
+            force_velocity: Some(force_velocity),
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
 fn model() -> &'static AeroModel {
     static M: OnceLock<AeroModel> = OnceLock::new();
-    M.get_or_init(|| {
-        AeroModel::load(
-            &Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/unstable-168.toml"),
-            &LoadOptions::default(),
-        )
-        .unwrap()
-    })
+    M.get_or_init(|| load(ForceVelocity::Local))
+}
+
+/// The same wing with the thesis's force (eq. 24): the rates in the boundary condition only.
+fn model_freestream() -> &'static AeroModel {
+    static M: OnceLock<AeroModel> = OnceLock::new();
+    M.get_or_init(|| load(ForceVelocity::Freestream))
 }
 
 proptest! {
@@ -27,7 +38,7 @@ proptest! {
         p in -3.0f64..3.0, q in -3.0f64..3.0, r in -3.0f64..3.0,
         d0 in -0.45f64..0.45, d1 in -0.45f64..0.45, rho in 0.5f64..1.3,
     ) {
-        let m = model();
+        for m in [model(), model_freestream()] {
         let mut ws = m.workspace();
         let cond = FlightCondition::from_angles(speed, alpha, beta, Vector3::new(p, q, r), rho);
         let fast = m.evaluate(&cond, &[d0, d1], &mut ws).unwrap();
@@ -47,6 +58,7 @@ proptest! {
         let gs = g_dense.iter().fold(0.0f64, |a, g| a.max(g.abs()));
         for (a, b) in g_fast.iter().zip(&g_dense) {
             prop_assert!((a - b).abs() <= 1e-10 * gs, "{a} vs {b}");
+        }
         }
     }
 }

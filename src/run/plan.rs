@@ -31,9 +31,6 @@ fn wing_mass(model: &aero::AeroModel) -> toml::Table {
 /// Everything a run needs that more than one library takes part in; errors name the file and the field.
 pub fn resolve(scenario: &Scenario, output_dir: &Path) -> Result<RunPlan> {
     let file = scenario.path.display().to_string();
-    if scenario.sections.contains_key("aero") {
-        bail!("scenario {file}: `[aero]` is not supported yet: the aero model takes its options from the wing file");
-    }
     let dyn_err = |e: dynamics::DynamicsError| anyhow::anyhow!("scenario {file}: {e}");
     // [mass]: the scenario's, else the wing file's.
     let scenario_mass = match scenario.section("mass") {
@@ -41,8 +38,10 @@ pub fn resolve(scenario: &Scenario, output_dir: &Path) -> Result<RunPlan> {
         None => None,
     };
     let cg = scenario_mass.as_ref().and_then(|m| m.cg_vlm_m);
-    let model = aero::AeroModel::load(&scenario.wing, &aero::LoadOptions { cg_vlm: cg })
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let opts = aero::LoadOptions::from_table(scenario.section("aero"), &scenario.path)
+        .map_err(|e| anyhow::anyhow!("{e}"))?
+        .with_cg(cg);
+    let model = aero::AeroModel::load(&scenario.wing, &opts).map_err(|e| anyhow::anyhow!("{e}"))?;
     let mass_cfg = match scenario_mass {
         Some(m) => m,
         None => dynamics::config::parse_mass(&wing_mass(&model)).map_err(|e| {

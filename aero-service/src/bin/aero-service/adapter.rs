@@ -33,8 +33,10 @@ impl AeroAdapter {
             Some(p) => Some(p.cg_vlm),
             None => scenario_cg(scenario)?,
         };
-        let model = aero::AeroModel::load(&scenario.wing, &aero::LoadOptions { cg_vlm })
-            .map_err(|e| e.to_string())?;
+        let opts = aero::LoadOptions::from_table(scenario.section("aero"), &scenario.path)
+            .map_err(|e| e.to_string())?
+            .with_cg(cg_vlm);
+        let model = aero::AeroModel::load(&scenario.wing, &opts).map_err(|e| e.to_string())?;
         AeroAdapter::new(model)
     }
 
@@ -46,8 +48,15 @@ impl AeroAdapter {
 
 /// `[mass] cg_vlm_m = [x, y, z]` of a scenario, if given (the dynamics library validates the rest of `[mass]`).
 fn scenario_cg(scenario: &Scenario) -> Result<Option<[f64; 3]>, String> {
-    let Some(v) = scenario.section("mass").and_then(|m| m.get("cg_vlm_m")) else { return Ok(None) };
-    let bad = || format!("scenario {}: `mass.cg_vlm_m` must be an array of 3 numbers (m)", scenario.path.display());
+    let Some(v) = scenario.section("mass").and_then(|m| m.get("cg_vlm_m")) else {
+        return Ok(None);
+    };
+    let bad = || {
+        format!(
+            "scenario {}: `mass.cg_vlm_m` must be an array of 3 numbers (m)",
+            scenario.path.display()
+        )
+    };
     let a = v.as_array().ok_or_else(bad)?;
     if a.len() != 3 {
         return Err(bad());

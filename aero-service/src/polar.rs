@@ -169,8 +169,10 @@ impl Branch {
         self.nodes[self.nodes.len() - 1].cl
     }
 
-    /// `(cd, cm, clamped)` at `cl`, linear between the branch's points, the end value beyond them.
-    #[inline]
+    /// `(cd, cm, clamped)` at `cl`, linear between the branch's points, the end value beyond them. Always
+    /// inlined, like the two lookups below: called from `AeroModel::evaluate`'s AVX build, a call would cost a
+    /// `vzeroupper` and the spill of every live vector register per strip, more than the lookup itself.
+    #[inline(always)]
     fn eval(&self, cl: f64) -> (f64, f64, bool) {
         let lo = self.nodes[0];
         let hi = self.nodes[self.nodes.len() - 1];
@@ -719,7 +721,7 @@ impl PolarSet {
 
     /// The flap half of a lookup: which polars and which weight a deflection uses. It depends on the deflection
     /// only, so a step computes it once per control surface, not once per strip.
-    #[inline]
+    #[inline(always)]
     pub fn flap_blend(&self, flap_rad: f64) -> FlapBlend {
         let n = self.flaps.len();
         let first = self.flaps[0];
@@ -746,7 +748,7 @@ impl PolarSet {
     }
 
     /// The lift half of a lookup, with a blend from [`PolarSet::flap_blend`] of this set.
-    #[inline]
+    #[inline(always)]
     pub fn lookup_blend(&self, cl: f64, blend: &FlapBlend) -> PolarLookup {
         match blend.kind {
             BlendKind::One { i, outside } => {

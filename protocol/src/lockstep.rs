@@ -420,6 +420,45 @@ fn header<M: Message>(k: u64, sched: &Schedule, producer: Role) -> crate::messag
     }
 }
 
+/// Where the in-process runner's time goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Bucket {
+    Dynamics = 0,
+    Aero = 1,
+    Controller = 2,
+    /// Recording, progress and the loop itself.
+    Idle = 3,
+}
+
+/// Time per [`Bucket`], with the clock read only when the bucket changes.
+struct Buckets {
+    total: [Duration; 4],
+    current: Bucket,
+    mark: Instant,
+}
+
+impl Buckets {
+    fn new() -> Buckets {
+        Buckets { total: [Duration::ZERO; 4], current: Bucket::Idle, mark: Instant::now() }
+    }
+
+    /// Charge the time since the last switch to the current bucket and make `to` current (no clock read if
+    /// `to` is current already).
+    #[inline]
+    fn switch(&mut self, to: Bucket) {
+        if to != self.current {
+            let now = Instant::now();
+            self.total[self.current as usize] += now - self.mark;
+            self.mark = now;
+            self.current = to;
+        }
+    }
+
+    fn total(&self, b: Bucket) -> Duration {
+        self.total[b as usize]
+    }
+}
+
 /// What the in-process run did.
 #[derive(Debug, Clone, Default)]
 pub struct InProcessStats {
@@ -444,65 +483,56 @@ pub fn run_in_process<W: Write>(
     progress: &mut dyn FnMut(u64),
 ) -> (InProcessStats, Result<(), LoopError>) {
     let mut st = InProcessStats::default();
-    let (mut td, mut ta, mut tc) = (Duration::ZERO, Duration::ZERO, Duration::ZERO);
     let start = Instant::now();
     let status_every = (sched.dynamics_hz / STATUS_HZ).max(1);
     let mut state = State::default();
     let mut flaps = FlapCommand::default();
     let mut forces = Forces::default();
-    // The clock is read once per switch between phases (a clock read costs about as much as a fill_state
-    // here): `lap(bucket)` charges the time since the last switch to `bucket`. The loop's own bookkeeping
-    // between two phases is charged to the next phase; recording and progress are charged to no core.
-    let mut mark = Instant::now();
-    let mut lap = |bucket: &mut Duration| {
-        let now = Instant::now();
-        *bucket += now - mark;
-        mark = now;
-    };
-    let mut idle = Duration::ZERO;
+    // Time is charged to the phase that was running: the clock is read only when the loop switches from one
+    // bucket to another, so the three dynamics-only ticks between two aero ticks cost no clock read (a clock
+    // read costs about as much as a fill_state here). Recording and progress go to `Bucket::Idle`.
+    let mut clock = Buckets::new();
+    let mut to_status = 0u64;
     let mut body = || -> Result<(), LoopError> {
-        for k in 0..=sched.total_ticks {
+        for (k, plan) in sched.ticks() {
             if signals::stop_requested() {
                 return Err(WaitError::Stopped(stop_reason()).into());
             }
-            let plan = sched.plan(k);
-            let t = sched.time_s(k);
             if plan.state || plan.output {
+                clock.switch(Bucket::Dynamics);
                 dynamics.fill_state(&mut state);
                 // The same header fields a core would see over the bus (only `seq` differs: not for cores).
                 state.header = header::<State>(k, sched, Role::Dynamics);
-                lap(&mut td);
             }
             if plan.controller {
+                clock.switch(Bucket::Controller);
+                let t = sched.time_s(k);
                 controller.step(t, &state, &mut flaps).map_err(core_err(Role::Controller, t))?;
                 flaps.header = header::<FlapCommand>(k, sched, Role::Controller);
-                lap(&mut tc);
                 st.controller_steps += 1;
             }
             if plan.aero {
-                aero.evaluate(&state, &flaps, &mut forces).map_err(core_err(Role::Aero, t))?;
+                clock.switch(Bucket::Aero);
+                aero.evaluate(&state, &flaps, &mut forces).map_err(|e| core_err(Role::Aero, sched.time_s(k))(e))?;
                 forces.header = header::<Forces>(k, sched, Role::Aero);
-                lap(&mut ta);
-                dynamics.apply_forces(&forces).map_err(core_err(Role::Dynamics, t))?;
-                lap(&mut td);
+                clock.switch(Bucket::Dynamics);
+                dynamics.apply_forces(&forces).map_err(|e| core_err(Role::Dynamics, sched.time_s(k))(e))?;
                 st.aero_steps += 1;
             }
-            let mut recorded = false;
             if plan.output {
-                rec.write_row(t, &state, &forces)?;
-                recorded = true;
+                clock.switch(Bucket::Idle);
+                rec.write_row(sched.time_s(k), &state, &forces)?;
             }
-            if k % status_every == 0 {
+            if to_status == 0 {
+                clock.switch(Bucket::Idle);
                 progress(k);
-                recorded = true;
+                to_status = status_every;
             }
-            if recorded {
-                lap(&mut idle);
-            }
+            to_status -= 1;
             st.ticks = k + 1;
             if plan.integrate {
-                dynamics.integrate(sched.dt_s).map_err(core_err(Role::Dynamics, t))?;
-                lap(&mut td);
+                clock.switch(Bucket::Dynamics);
+                dynamics.integrate(sched.dt_s).map_err(|e| core_err(Role::Dynamics, sched.time_s(k))(e))?;
             }
         }
         Ok(())
@@ -512,9 +542,10 @@ pub fn run_in_process<W: Write>(
         && result.is_ok() {
             result = Err(e.into());
         }
-    st.dynamics_time_s = td.as_secs_f64();
-    st.aero_time_s = ta.as_secs_f64();
-    st.controller_time_s = tc.as_secs_f64();
+    clock.switch(Bucket::Idle);
+    st.dynamics_time_s = clock.total(Bucket::Dynamics).as_secs_f64();
+    st.aero_time_s = clock.total(Bucket::Aero).as_secs_f64();
+    st.controller_time_s = clock.total(Bucket::Controller).as_secs_f64();
     st.wall_time_s = start.elapsed().as_secs_f64();
     (st, result)
 }

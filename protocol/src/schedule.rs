@@ -116,6 +116,13 @@ impl Schedule {
         }
     }
 
+    /// The plans of ticks `0 ..= total_ticks` in order, `(k, plan(k))`, from counters instead of the three
+    /// remainders per tick that [`Schedule::plan`] takes (a 64-bit division costs tens of cycles, as much as the
+    /// rest of a dynamics-only tick). The same plans, tested against `plan`.
+    pub fn ticks(&self) -> Ticks {
+        Ticks { sched: *self, k: 0, to_controller: 0, to_aero: 0, to_output: 0, flap_step: 0 }
+    }
+
     /// Simulated time of tick `k`, integer ns.
     #[inline]
     pub fn sim_time_ns(&self, k: u64) -> u64 {
@@ -137,6 +144,51 @@ impl Schedule {
     /// Simulated duration, s.
     pub fn duration_s(&self) -> f64 {
         self.time_s(self.total_ticks)
+    }
+}
+
+/// Iterator of [`Schedule::ticks`].
+#[derive(Debug, Clone)]
+pub struct Ticks {
+    sched: Schedule,
+    k: u64,
+    /// Ticks until the next controller, aero and output tick (0: this one).
+    to_controller: u64,
+    to_aero: u64,
+    to_output: u64,
+    flap_step: u64,
+}
+
+impl Iterator for Ticks {
+    type Item = (u64, TickPlan);
+
+    #[inline]
+    fn next(&mut self) -> Option<(u64, TickPlan)> {
+        let k = self.k;
+        let s = &self.sched;
+        if k > s.total_ticks {
+            return None;
+        }
+        let controller = self.to_controller == 0;
+        let aero = self.to_aero == 0;
+        let output = self.to_output == 0;
+        if controller {
+            self.flap_step = k;
+        }
+        let plan = TickPlan {
+            state: controller || aero,
+            controller,
+            aero,
+            output,
+            flap_step: self.flap_step,
+            integrate: k < s.total_ticks,
+        };
+        let countdown = |left: u64, every: u64| if left == 0 { every - 1 } else { left - 1 };
+        self.to_controller = countdown(self.to_controller, s.controller_every);
+        self.to_aero = countdown(self.to_aero, s.aero_every);
+        self.to_output = countdown(self.to_output, s.output_every);
+        self.k = k + 1;
+        Some((k, plan))
     }
 }
 
@@ -162,6 +214,18 @@ mod tests {
         assert!(!s.plan(60_000).integrate && s.plan(59_999).integrate);
         assert_eq!(s.time_s(1234), 1.234);
         assert_eq!(s.duration_s(), 60.0);
+    }
+
+    /// The counters give exactly the remainders' plans, for rates that are and are not multiples of each other.
+    #[test]
+    fn ticks_are_the_plans() {
+        for (d, a, c, o, dur) in [(1000, 250, 100, 100, 0.2), (1000, 1000, 1000, 1000, 0.01), (1000, 200, 125, 8, 1.0), (8, 2, 4, 1, 3.0)] {
+            let r = Rates { dynamics_hz: d, aero_hz: a, controller_hz: c, output_hz: o };
+            let s = Schedule::new(&r, dur).unwrap();
+            let got: Vec<(u64, TickPlan)> = s.ticks().collect();
+            let want: Vec<(u64, TickPlan)> = (0..=s.total_ticks).map(|k| (k, s.plan(k))).collect();
+            assert_eq!(got, want, "rates {d}/{a}/{c}/{o}");
+        }
     }
 
     #[test]

@@ -34,7 +34,7 @@ use crate::config::{ForceVelocity, WingConfig};
 use crate::error::AeroError;
 use crate::influence::Influence;
 use crate::mesh::{Mesh, V3, rotate};
-use crate::polar::{FlapBlend, PolarSet};
+use crate::polar::{FlapBlend, PolarLookup, PolarSet};
 
 /// Options that override the wing file when a scenario loads it.
 #[derive(Debug, Clone, Default)]
@@ -156,6 +156,13 @@ pub struct Workspace {
     strip_gamma: Vec<f64>,
     /// Flap blend of each (polar set, surface) pair in `AeroModel::blend_slots`, for this step's deflections.
     blends: Vec<FlapBlend>,
+    /// Per strip, between the passes of `finish`: local onset velocity, its magnitude, lift coefficient, polar
+    /// result, and whether the strip takes a viscous load (it has a polar and a speed).
+    strip_u: Vec<V3>,
+    strip_speed: Vec<f64>,
+    strip_cl: Vec<f64>,
+    strip_look: Vec<PolarLookup>,
+    strip_live: Vec<bool>,
     // LU path
     gamma: Vec<f64>,
     induced: [Vec<f64>; 3],
@@ -229,6 +236,8 @@ pub struct AeroModel {
     blend_slots: Vec<(usize, Option<usize>)>,
     /// Per strip, its index in `blend_slots` (strips without a polar: unused).
     strip_slot: Vec<usize>,
+    /// Per strip, its polar reference point relative to the CG, VLM axes (`ref_point_vlm - cg`).
+    strip_r: Vec<V3>,
     /// The CPU has AVX: `evaluate` runs its AVX build.
     avx: bool,
     profile_moment: bool,
@@ -437,6 +446,7 @@ impl AeroModel {
                 })
             })
             .collect();
+        let strip_r = mesh.strips.iter().map(|st| st.ref_point_vlm - cg).collect();
         Ok(AeroModel {
             name: cfg.name.clone(),
             path: path.into(),
@@ -448,6 +458,7 @@ impl AeroModel {
             polars,
             blend_slots,
             strip_slot,
+            strip_r,
             avx: cpu_has_avx(),
             profile_moment: cfg.vlm.profile_moment,
             force_velocity,
@@ -616,6 +627,11 @@ impl AeroModel {
             c: vec![0.0; 6 * self.reduced.n_phi],
             strip_gamma: vec![0.0; self.mesh.strips.len()],
             blends: vec![FlapBlend::default(); self.blend_slots.len()],
+            strip_u: vec![V3::zeros(); self.mesh.strips.len()],
+            strip_speed: vec![0.0; self.mesh.strips.len()],
+            strip_cl: vec![0.0; self.mesh.strips.len()],
+            strip_look: vec![PolarLookup { cd: 0.0, cm: 0.0, clamped: false }; self.mesh.strips.len()],
+            strip_live: vec![false; self.mesh.strips.len()],
             gamma: vec![0.0; n],
             induced: [vec![0.0; ns], vec![0.0; ns], vec![0.0; ns]],
             gamma_rot: vec![0.0; n],
@@ -760,7 +776,7 @@ impl AeroModel {
         let rho = cond.density;
         let f = V3::new(out[0], out[1], out[2]) * rho;
         let m = V3::new(out[3], out[4], out[5]) * rho;
-        Ok(self.finish(cond, &s, flaps_rad, &ws.strip_gamma, &mut ws.blends, f, m))
+        Ok(self.finish(cond, &s, flaps_rad, ws, f, m))
     }
 
     /// The same loads the classic way, for comparison and benchmarks: right-hand side with rotated normals,
@@ -780,7 +796,7 @@ impl AeroModel {
                 .iter()
                 .sum();
         }
-        Ok(self.finish(cond, &s, flaps_rad, &ws.strip_gamma, &mut ws.blends, f, m))
+        Ok(self.finish(cond, &s, flaps_rad, ws, f, m))
     }
 
     /// Dense solve into `ws.gamma`, then the inviscid force and moment (VLM axes, about the CG).
@@ -853,34 +869,45 @@ impl AeroModel {
     }
 
     /// Viscous strip loads from the polars, then body axes and coefficients. Inlined, so the AVX build of
-    /// `evaluate` covers it.
+    /// `evaluate` covers it. Three passes over the strips (local speed and lift coefficient; polar lookups;
+    /// loads summed in strip order): each pass is a short loop of independent strips that the CPU overlaps,
+    /// where one loop did a strip's whole dependent chain (square root, division, two table lookups, the
+    /// load) before the next. Same operations on the same values in the same order as one loop.
     #[inline(always)]
     fn finish(
         &self,
         cond: &FlightCondition,
         s: &[f64; 6],
         flaps_rad: &[f64],
-        strip_gamma: &[f64],
-        blends: &mut [FlapBlend],
+        ws: &mut Workspace,
         f_inv: V3,
         m_inv: V3,
     ) -> AeroLoads {
         let rho = cond.density;
-        for (b, &(pi, surface)) in blends.iter_mut().zip(&self.blend_slots) {
+        for (b, &(pi, surface)) in ws.blends.iter_mut().zip(&self.blend_slots) {
             *b = self.polars[pi].flap_blend(surface.map_or(0.0, |f| flaps_rad[f]));
+        }
+        let strips = &self.mesh.strips;
+        for (j, st) in strips.iter().enumerate() {
+            let u = onset(s, &self.strip_r[j]);
+            let speed = u.norm();
+            ws.strip_u[j] = u;
+            ws.strip_speed[j] = speed;
+            ws.strip_cl[j] = 2.0 * ws.strip_gamma[j] / (speed * st.chord);
+            ws.strip_live[j] = st.polar.is_some() && !(speed < 1e-9);
+        }
+        for (j, st) in strips.iter().enumerate() {
+            if let (Some(pi), true) = (st.polar, ws.strip_live[j]) {
+                ws.strip_look[j] = self.polars[pi].lookup_blend(ws.strip_cl[j], &ws.blends[self.strip_slot[j]]);
+            }
         }
         let (mut f_visc, mut m_visc) = (V3::zeros(), V3::zeros());
         let mut stalled = 0u32;
-        for ((st, &gamma), &slot) in self.mesh.strips.iter().zip(strip_gamma).zip(&self.strip_slot) {
-            let Some(pi) = st.polar else { continue };
-            let r = st.ref_point_vlm - self.cg;
-            let u = onset(s, &r);
-            let speed = u.norm();
-            if speed < 1e-9 {
+        for (j, st) in strips.iter().enumerate() {
+            if !ws.strip_live[j] {
                 continue;
             }
-            let cl = 2.0 * gamma / (speed * st.chord);
-            let look = self.polars[pi].lookup_blend(cl, &blends[slot]);
+            let (r, u, speed, look) = (&self.strip_r[j], ws.strip_u[j], ws.strip_speed[j], ws.strip_look[j]);
             if look.clamped {
                 stalled += 1;
             }

@@ -213,12 +213,35 @@ struct Reduced {
     n_phi: usize,
     /// Basis solutions, `panels x K`, column `k = m * n_phi + j`.
     g: Mat<f64>,
-    /// `[s-pair (15, rate x rate dropped)][phi-pair][output (Fx Fy Fz Mx My Mz, VLM)]`, row-major: one pass over the pair weights
-    /// accumulates all six outputs in independent lanes (vectorises; no long dependency chain).
+    /// The tensor over (pair, output), pair = `s-pair (15, rate x rate dropped) x phi-pair` in row order and
+    /// output = Fx Fy Fz Mx My Mz (VLM), stored in blocks of four pairs, each block output-major (`[block][output]
+    /// [pair in block]`), and the pairs after the last full block pair-major (`[pair][output]`). A block is then
+    /// six four-lane products against its four pair weights (`contract`).
     t: Vec<f64>,
     n_pp: usize,
-    /// `K x strips`, row-major: strip circulation per unit basis input (accumulated over k, vectorised over strips).
+    /// `K x strip_stride`, row-major: strip circulation per unit basis input (accumulated over k, vectorised over
+    /// strips); the rows are padded with zeros to a whole number of [`STRIP_BLOCK`]s.
     strip_g: Vec<f64>,
+    strip_stride: usize,
+}
+
+/// Strips summed together in `contract` (four AVX registers of accumulators).
+const STRIP_BLOCK: usize = 16;
+
+/// Pair-major `[pair][output]` to the block layout of [`Reduced::t`].
+fn block_pairs(t: &[f64]) -> Vec<f64> {
+    let pairs = t.len() / 6;
+    let full = pairs / 4;
+    let mut out = Vec::with_capacity(t.len());
+    for b in 0..full {
+        for o in 0..6 {
+            for l in 0..4 {
+                out.push(t[(4 * b + l) * 6 + o]);
+            }
+        }
+    }
+    out.extend_from_slice(&t[full * 24..]);
+    out
 }
 
 /// The validated, meshed and factorised wing.
@@ -256,37 +279,101 @@ fn pair_index(a: usize, b: usize, n: usize) -> usize {
 }
 
 /// The two streaming passes of a step: `T` against the pair weights (the six inviscid loads, VLM axes, over
-/// `rho`), and the strip circulations `strip_g . c`. Four independent accumulators per output, so the sum is
-/// not one long dependency chain.
+/// `rho`), and the strip circulations `strip_g . c`. Four independent accumulators per output (pair `4 b + l`
+/// goes to accumulator `l`), so the sum is not one long dependency chain; with the block layout of `T` each
+/// output's four accumulators are one four-lane register. The strip sums run over blocks of [`STRIP_BLOCK`]
+/// strips whose accumulators stay in registers for all `K` rows. Every sum adds the same products in the same
+/// order in [`contract_avx`] and here, so both give the same bits.
 #[inline(always)]
 fn contract(r: &Reduced, weights: &[f64], c: &[f64], strip_gamma: &mut [f64]) -> [f64; 6] {
-    let mut acc = [[0.0f64; 6]; 4];
-    let t = &r.t;
-    let mut blocks = t.chunks_exact(24).zip(weights.chunks_exact(4));
-    for (tb, wb) in &mut blocks {
-        for l in 0..4 {
-            let w = wb[l];
-            for o in 0..6 {
-                acc[l][o] += w * tb[l * 6 + o];
+    let mut acc = [[0.0f64; 4]; 6]; // [output][l]
+    let done = (weights.len() / 4) * 4;
+    let (tbs, _) = r.t[..done * 6].as_chunks::<24>();
+    let (wbs, _) = weights[..done].as_chunks::<4>();
+    for (tb, wb) in tbs.iter().zip(wbs) {
+        for o in 0..6 {
+            for l in 0..4 {
+                acc[o][l] += wb[l] * tb[o * 4 + l];
             }
         }
     }
+    let out = contract_tail(r, weights, acc);
+    let (rows, _) = r.strip_g.as_chunks::<STRIP_BLOCK>(); // row k, block b: rows[k * blocks + b]
+    let blocks = r.strip_stride / STRIP_BLOCK;
+    for (b, gamma) in strip_gamma.chunks_mut(STRIP_BLOCK).enumerate() {
+        let mut a = [0.0f64; STRIP_BLOCK];
+        for (row, &ck) in rows[b..].iter().step_by(blocks).zip(c) {
+            for i in 0..STRIP_BLOCK {
+                a[i] += ck * row[i];
+            }
+        }
+        gamma.copy_from_slice(&a[..gamma.len()]);
+    }
+    out
+}
+
+/// The pairs after the last full block (into accumulator 0), then the four accumulators of each output summed.
+#[inline(always)]
+fn contract_tail(r: &Reduced, weights: &[f64], mut acc: [[f64; 4]; 6]) -> [f64; 6] {
     let done = (weights.len() / 4) * 4;
     for (i, &w) in weights[done..].iter().enumerate() {
         for o in 0..6 {
-            acc[0][o] += w * t[(done + i) * 6 + o];
+            acc[o][0] += w * r.t[(done + i) * 6 + o];
         }
     }
     let mut out = [0.0; 6];
     for o in 0..6 {
-        out[o] = (acc[0][o] + acc[1][o]) + (acc[2][o] + acc[3][o]);
+        out[o] = (acc[o][0] + acc[o][1]) + (acc[o][2] + acc[o][3]);
     }
-    let ns = strip_gamma.len();
-    strip_gamma.iter_mut().for_each(|g| *g = 0.0);
-    for (row, &ck) in r.strip_g.chunks_exact(ns).zip(c) {
-        for (g, v) in strip_gamma.iter_mut().zip(row) {
-            *g += ck * v;
+    out
+}
+
+/// [`contract`] with explicit four-lane AVX arithmetic (the compiler's own vectorisation of the block loop
+/// shuffled lanes and spilled accumulators). Lane-wise IEEE multiply and add: the same bits as `contract`.
+///
+/// # Safety
+/// The CPU must support AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn contract_avx(r: &Reduced, weights: &[f64], c: &[f64], strip_gamma: &mut [f64]) -> [f64; 6] {
+    use std::arch::x86_64::*;
+    let done = (weights.len() / 4) * 4;
+    let (tbs, _) = r.t[..done * 6].as_chunks::<24>();
+    let (wbs, _) = weights[..done].as_chunks::<4>();
+    let mut v = [_mm256_setzero_pd(); 6];
+    for (tb, wb) in tbs.iter().zip(wbs) {
+        // SAFETY: `wb` holds 4 and `tb` 24 f64; unaligned loads.
+        unsafe {
+            let w = _mm256_loadu_pd(wb.as_ptr());
+            for (o, acc) in v.iter_mut().enumerate() {
+                *acc = _mm256_add_pd(*acc, _mm256_mul_pd(w, _mm256_loadu_pd(tb.as_ptr().add(4 * o))));
+            }
         }
+    }
+    let mut acc = [[0.0f64; 4]; 6];
+    for (a, x) in acc.iter_mut().zip(v) {
+        // SAFETY: `a` holds 4 f64.
+        unsafe { _mm256_storeu_pd(a.as_mut_ptr(), x) };
+    }
+    let out = contract_tail(r, weights, acc);
+    let (rows, _) = r.strip_g.as_chunks::<STRIP_BLOCK>();
+    let blocks = r.strip_stride / STRIP_BLOCK;
+    for (b, gamma) in strip_gamma.chunks_mut(STRIP_BLOCK).enumerate() {
+        let mut a = [_mm256_setzero_pd(); STRIP_BLOCK / 4];
+        for (row, &ck) in rows[b..].iter().step_by(blocks).zip(c) {
+            let ck = _mm256_set1_pd(ck);
+            for (i, x) in a.iter_mut().enumerate() {
+                // SAFETY: `row` holds STRIP_BLOCK f64.
+                *x = _mm256_add_pd(*x, _mm256_mul_pd(ck, unsafe { _mm256_loadu_pd(row.as_ptr().add(4 * i)) }));
+            }
+        }
+        let mut sums = [0.0f64; STRIP_BLOCK];
+        for (i, x) in a.iter().enumerate() {
+            // SAFETY: `sums` holds STRIP_BLOCK f64.
+            unsafe { _mm256_storeu_pd(sums.as_mut_ptr().add(4 * i), *x) };
+        }
+        gamma.copy_from_slice(&sums[..gamma.len()]);
     }
     out
 }
@@ -565,10 +652,11 @@ impl AeroModel {
             }
         }
         let ns = mesh.strips.len();
-        let mut strip_g = vec![0.0; ns * k_all];
+        let strip_stride = ns.div_ceil(STRIP_BLOCK) * STRIP_BLOCK;
+        let mut strip_g = vec![0.0; strip_stride * k_all];
         for (j, st) in mesh.strips.iter().enumerate() {
             for k in 0..k_all {
-                strip_g[k * ns + j] = (st.first_panel..st.first_panel + st.n_chord)
+                strip_g[k * strip_stride + j] = (st.first_panel..st.first_panel + st.n_chord)
                     .map(|p| g[(p, k)])
                     .sum();
             }
@@ -576,9 +664,10 @@ impl AeroModel {
         Reduced {
             n_phi,
             g,
-            t,
+            t: block_pairs(&t),
             n_pp,
             strip_g,
+            strip_stride,
         }
     }
 
@@ -733,6 +822,17 @@ impl AeroModel {
         self.evaluate_body(cond, flaps_rad, ws)
     }
 
+    /// [`contract`], in its AVX form when the CPU has AVX.
+    #[inline(always)]
+    fn contract(&self, weights: &[f64], c: &[f64], strip_gamma: &mut [f64]) -> [f64; 6] {
+        #[cfg(target_arch = "x86_64")]
+        if self.avx {
+            // SAFETY: `avx` is set only when the CPU has AVX.
+            return unsafe { contract_avx(&self.reduced, weights, c, strip_gamma) };
+        }
+        contract(&self.reduced, weights, c, strip_gamma)
+    }
+
     #[inline(always)]
     fn evaluate_body(
         &self,
@@ -772,7 +872,7 @@ impl AeroModel {
                 *c = sm * p;
             }
         }
-        let out = contract(&self.reduced, &ws.weights, &ws.c, &mut ws.strip_gamma);
+        let out = self.contract(&ws.weights, &ws.c, &mut ws.strip_gamma);
         let rho = cond.density;
         let f = V3::new(out[0], out[1], out[2]) * rho;
         let m = V3::new(out[3], out[4], out[5]) * rho;
@@ -1094,4 +1194,44 @@ pub fn wind_axes(alpha: f64, beta: f64) -> (Vector3<f64>, Vector3<f64>, Vector3<
     let x = Vector3::new(ca * cb, sb, sa * cb);
     let z = Vector3::new(-sa, 0.0, ca);
     (x, z.cross(&x), z)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX build of `evaluate` (VEX encoding, explicit four-lane `contract_avx`) and the baseline build give
+    /// the same bits: both add the same products in the same order. Runs only on a CPU with AVX.
+    #[test]
+    fn avx_and_baseline_builds_agree_bit_for_bit() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/unstable-168.toml");
+        let avx = AeroModel::load(&path, &LoadOptions::default()).unwrap();
+        if !avx.avx {
+            return;
+        }
+        let mut base = AeroModel::load(&path, &LoadOptions::default()).unwrap();
+        base.avx = false;
+        let (mut wa, mut wb) = (avx.workspace(), base.workspace());
+        let mut n = 0;
+        for (i, alpha_deg) in [-6.0f64, -1.0, 2.0, 5.0, 9.0, 14.0].into_iter().enumerate() {
+            for (j, beta_deg) in [-4.0f64, 0.0, 3.0].into_iter().enumerate() {
+                let k = (i * 3 + j) as f64;
+                let rates = Vector3::new(0.3 * (k - 8.0), 0.7 - 0.1 * k, 0.05 * k);
+                let cond = FlightCondition::from_angles(7.0 + k, alpha_deg.to_radians(), beta_deg.to_radians(), rates, 1.225);
+                let flaps = [(0.9 * k - 7.0).to_radians(), (3.0 - 0.5 * k).to_radians()];
+                let a = avx.evaluate(&cond, &flaps, &mut wa).unwrap();
+                let b = base.evaluate(&cond, &flaps, &mut wb).unwrap();
+                let bits = |l: &AeroLoads| {
+                    let v = [l.force_body.x, l.force_body.y, l.force_body.z, l.moment_body.x, l.moment_body.y,
+                        l.moment_body.z, l.cl, l.cd, l.cdi, l.cdv, l.cy, l.alpha, l.beta];
+                    (v.map(f64::to_bits), l.stalled_strips)
+                };
+                assert_eq!(bits(&a), bits(&b), "alpha {alpha_deg} beta {beta_deg}: {a:?} vs {b:?}");
+                assert_eq!(wa.strip_gamma.iter().map(|g| g.to_bits()).collect::<Vec<_>>(),
+                    wb.strip_gamma.iter().map(|g| g.to_bits()).collect::<Vec<_>>());
+                n += 1;
+            }
+        }
+        assert_eq!(n, 18);
+    }
 }

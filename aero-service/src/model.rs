@@ -163,6 +163,9 @@ pub struct Workspace {
     strip_cl: Vec<f64>,
     strip_look: Vec<PolarLookup>,
     strip_live: Vec<bool>,
+    /// Per strip and polar of its set (stride `AeroModel::hint_stride`), the polar segment of the last lookup
+    /// ([`PolarSet::lookup_blend_hinted`]): kept from step to step.
+    polar_hints: Vec<u32>,
     // LU path
     gamma: Vec<f64>,
     induced: [Vec<f64>; 3],
@@ -261,6 +264,8 @@ pub struct AeroModel {
     strip_slot: Vec<usize>,
     /// Per strip, its polar reference point relative to the CG, VLM axes (`ref_point_vlm - cg`).
     strip_r: Vec<V3>,
+    /// Most polars in one polar set: the per-strip stride of `Workspace::polar_hints`.
+    hint_stride: usize,
     /// The CPU has AVX: `evaluate` runs its AVX build.
     avx: bool,
     profile_moment: bool,
@@ -534,6 +539,7 @@ impl AeroModel {
             })
             .collect();
         let strip_r = mesh.strips.iter().map(|st| st.ref_point_vlm - cg).collect();
+        let hint_stride = polars.iter().map(|p| p.polars().len()).max().unwrap_or(0);
         Ok(AeroModel {
             name: cfg.name.clone(),
             path: path.into(),
@@ -546,6 +552,7 @@ impl AeroModel {
             blend_slots,
             strip_slot,
             strip_r,
+            hint_stride,
             avx: cpu_has_avx(),
             profile_moment: cfg.vlm.profile_moment,
             force_velocity,
@@ -721,6 +728,7 @@ impl AeroModel {
             strip_cl: vec![0.0; self.mesh.strips.len()],
             strip_look: vec![PolarLookup { cd: 0.0, cm: 0.0, clamped: false }; self.mesh.strips.len()],
             strip_live: vec![false; self.mesh.strips.len()],
+            polar_hints: vec![0; self.mesh.strips.len() * self.hint_stride],
             gamma: vec![0.0; n],
             induced: [vec![0.0; ns], vec![0.0; ns], vec![0.0; ns]],
             gamma_rot: vec![0.0; n],
@@ -996,9 +1004,11 @@ impl AeroModel {
             ws.strip_cl[j] = 2.0 * ws.strip_gamma[j] / (speed * st.chord);
             ws.strip_live[j] = st.polar.is_some() && !(speed < 1e-9);
         }
+        let hs = self.hint_stride;
         for (j, st) in strips.iter().enumerate() {
             if let (Some(pi), true) = (st.polar, ws.strip_live[j]) {
-                ws.strip_look[j] = self.polars[pi].lookup_blend(ws.strip_cl[j], &ws.blends[self.strip_slot[j]]);
+                let hints = &mut ws.polar_hints[j * hs..(j + 1) * hs];
+                ws.strip_look[j] = self.polars[pi].lookup_blend_hinted(ws.strip_cl[j], &ws.blends[self.strip_slot[j]], hints);
             }
         }
         let (mut f_visc, mut m_visc) = (V3::zeros(), V3::zeros());

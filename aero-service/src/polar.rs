@@ -174,21 +174,47 @@ impl Branch {
     /// `vzeroupper` and the spill of every live vector register per strip, more than the lookup itself.
     #[inline(always)]
     fn eval(&self, cl: f64) -> (f64, f64, bool) {
+        let mut hint = 0;
+        self.eval_from(cl, &mut hint)
+    }
+
+    /// The segment `i` with `cl0_i <= cl < cl0_(i+1)` (unique: the `cl0` increase strictly), for
+    /// `cl_min <= cl < cl_max`.
+    #[inline(always)]
+    fn locate(&self, cl: f64) -> usize {
+        let k = (((cl - self.nodes[0].cl) * self.inv_h) as usize).min(self.cell_seg.len() - 1);
+        let mut i = self.cell_seg[k] as usize;
+        // One branch-free step forward (the cell may hold one node), one back (rounding at the cell edge;
+        // never below 0 since cl >= cl_min); the loops only run for cells finer than the grid allows.
+        i += (self.segments[i + 1].cl0 <= cl) as usize;
+        i -= (self.segments[i].cl0 > cl) as usize;
+        while self.segments[i + 1].cl0 <= cl {
+            i += 1;
+        }
+        while self.segments[i].cl0 > cl {
+            i -= 1;
+        }
+        i
+    }
+
+    /// [`Branch::eval`], trying segment `*hint` first and leaving the segment used in it. A strip's CL moves
+    /// little from one step to the next, so the hint is usually right; then the segment's loads do not wait
+    /// for `cl` (they depend on the hint only) and the interpolation follows the comparison at once, where the
+    /// locator is a chain of dependent loads. Either way the segment is the unique one holding `cl`: the same
+    /// bits as `eval`, whatever the hint.
+    #[inline(always)]
+    fn eval_from(&self, cl: f64, hint: &mut u32) -> (f64, f64, bool) {
         let lo = self.nodes[0];
         let hi = self.nodes[self.nodes.len() - 1];
         if cl >= lo.cl && cl < hi.cl {
-            let k = (((cl - lo.cl) * self.inv_h) as usize).min(self.cell_seg.len() - 1);
-            let mut i = self.cell_seg[k] as usize;
-            // One branch-free step forward (the cell may hold one node), one back (rounding at the cell edge;
-            // never below 0 since cl >= cl_min); the loops only run for cells finer than the grid allows.
-            i += (self.segments[i + 1].cl0 <= cl) as usize;
-            i -= (self.segments[i].cl0 > cl) as usize;
-            while self.segments[i + 1].cl0 <= cl {
-                i += 1;
-            }
-            while self.segments[i].cl0 > cl {
-                i -= 1;
-            }
+            let h = *hint as usize;
+            let i = if h + 1 < self.segments.len() && self.segments[h].cl0 <= cl && cl < self.segments[h + 1].cl0 {
+                h
+            } else {
+                let i = self.locate(cl);
+                *hint = i as u32;
+                i
+            };
             let s = self.segments[i];
             let d = cl - s.cl0;
             (s.cd0 + d * s.dcd_dcl, s.cm0 + d * s.dcm_dcl, false)
@@ -750,14 +776,28 @@ impl PolarSet {
     /// The lift half of a lookup, with a blend from [`PolarSet::flap_blend`] of this set.
     #[inline(always)]
     pub fn lookup_blend(&self, cl: f64, blend: &FlapBlend) -> PolarLookup {
+        Self::blend(blend, |i| self.polars[i].branch.eval(cl))
+    }
+
+    /// [`PolarSet::lookup_blend`] for a caller that looks up the same strip step after step: `hints` holds, per
+    /// polar of the set (length at least `polars().len()`), the segment the last lookup used. Any hints give
+    /// the same bits as `lookup_blend`; right ones save the segment search (see `Branch::eval_from`).
+    #[inline(always)]
+    pub fn lookup_blend_hinted(&self, cl: f64, blend: &FlapBlend, hints: &mut [u32]) -> PolarLookup {
+        Self::blend(blend, |i| self.polars[i].branch.eval_from(cl, &mut hints[i]))
+    }
+
+    /// Polar `i` alone, or polars `i` and `i + 1` blended, from `eval(i) = (cd, cm, clamped)`.
+    #[inline(always)]
+    fn blend(blend: &FlapBlend, mut eval: impl FnMut(usize) -> (f64, f64, bool)) -> PolarLookup {
         match blend.kind {
             BlendKind::One { i, outside } => {
-                let (cd, cm, clamped) = self.polars[i].branch.eval(cl);
+                let (cd, cm, clamped) = eval(i);
                 PolarLookup { cd, cm, clamped: clamped || outside }
             }
             BlendKind::Two { i, t } => {
-                let (cd0, cm0, c0) = self.polars[i].branch.eval(cl);
-                let (cd1, cm1, c1) = self.polars[i + 1].branch.eval(cl);
+                let (cd0, cm0, c0) = eval(i);
+                let (cd1, cm1, c1) = eval(i + 1);
                 PolarLookup {
                     cd: cd0 + t * (cd1 - cd0),
                     cm: cm0 + t * (cm1 - cm0),
@@ -984,6 +1024,37 @@ mod tests {
                 "cl {cl}: {got} vs {cd}"
             );
         }
+    }
+
+    /// Any segment hint, right, wrong or out of range, gives the bits of the plain lookup, and leaves the segment
+    /// that holds the CL: across nodes, ends, beyond the table, NaN, and in both polars of a flap blend.
+    #[test]
+    fn hinted_lookup_is_the_plain_lookup_bit_for_bit() {
+        let s = Scratch::new("hint");
+        let set = tiny_set(&s);
+        let bits = |l: PolarLookup| (l.cd.to_bits(), l.cm.to_bits(), l.clamped);
+        let mut probes: Vec<f64> = set.polars().iter().flat_map(|p| p.branch.nodes.iter().map(|n| n.cl)).collect();
+        probes.extend((0..=400).map(|k| -0.5 + 2.2 * k as f64 / 400.0));
+        probes.extend([f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1.0 - 1e-16, -0.2 + 1e-17]);
+        let mut checked = 0;
+        for flap_deg in [-3.0f64, 0.0, 2.5, 7.0, 10.0, 12.0] {
+            let blend = set.flap_blend(flap_deg.to_radians());
+            for start in [0u32, 1, 3, 7, 1000] {
+                let mut hints = [start; 2];
+                for &cl in probes.iter().chain(probes.iter().rev()) {
+                    let want = set.lookup_blend(cl, &blend);
+                    assert_eq!(bits(set.lookup_blend_hinted(cl, &blend, &mut hints)), bits(want), "cl {cl} flap {flap_deg}");
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 10_000);
+        // The hint is left on the segment used.
+        let b = &set.polars()[0].branch;
+        let mut h = 0;
+        b.eval_from(0.7, &mut h);
+        assert_eq!(h as usize, b.locate(0.7));
+        assert!(b.segments[h as usize].cl0 <= 0.7 && 0.7 < b.segments[h as usize + 1].cl0);
     }
 
     #[test]

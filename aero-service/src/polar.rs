@@ -114,6 +114,38 @@ impl Default for FlapBlend {
     }
 }
 
+/// Polar `i` alone, or polars `i` and `i + 1` blended, from `eval(i) = (cd, cm, clamped)`. A macro, not a function
+/// taking a closure: a closure is not inlined reliably, and a call per strip costs more than the lookup.
+macro_rules! blend_polars {
+    ($blend:expr, |$i:ident| $eval:expr) => {
+        match $blend.kind {
+            BlendKind::One { i, outside } => {
+                let (cd, cm, clamped) = {
+                    let $i = i;
+                    $eval
+                };
+                PolarLookup { cd, cm, clamped: clamped || outside }
+            }
+            BlendKind::Two { i, t } => {
+                let (cd0, cm0, c0) = {
+                    let $i = i;
+                    $eval
+                };
+                let (cd1, cm1, c1) = {
+                    let $i = i + 1;
+                    $eval
+                };
+                PolarLookup {
+                    cd: cd0 + t * (cd1 - cd0),
+                    cm: cm0 + t * (cm1 - cm0),
+                    clamped: (c0 && t < 1.0) || (c1 && t > 0.0),
+                }
+            }
+            BlendKind::Nan => PolarLookup { cd: f64::NAN, cm: f64::NAN, clamped: true },
+        }
+    };
+}
+
 /// A point of the attached branch.
 #[derive(Clone, Copy, Debug)]
 struct Node {
@@ -776,7 +808,7 @@ impl PolarSet {
     /// The lift half of a lookup, with a blend from [`PolarSet::flap_blend`] of this set.
     #[inline(always)]
     pub fn lookup_blend(&self, cl: f64, blend: &FlapBlend) -> PolarLookup {
-        Self::blend(blend, |i| self.polars[i].branch.eval(cl))
+        blend_polars!(blend, |i| self.polars[i].branch.eval(cl))
     }
 
     /// [`PolarSet::lookup_blend`] for a caller that looks up the same strip step after step: `hints` holds, per
@@ -784,28 +816,7 @@ impl PolarSet {
     /// the same bits as `lookup_blend`; right ones save the segment search (see `Branch::eval_from`).
     #[inline(always)]
     pub fn lookup_blend_hinted(&self, cl: f64, blend: &FlapBlend, hints: &mut [u32]) -> PolarLookup {
-        Self::blend(blend, |i| self.polars[i].branch.eval_from(cl, &mut hints[i]))
-    }
-
-    /// Polar `i` alone, or polars `i` and `i + 1` blended, from `eval(i) = (cd, cm, clamped)`.
-    #[inline(always)]
-    fn blend(blend: &FlapBlend, mut eval: impl FnMut(usize) -> (f64, f64, bool)) -> PolarLookup {
-        match blend.kind {
-            BlendKind::One { i, outside } => {
-                let (cd, cm, clamped) = eval(i);
-                PolarLookup { cd, cm, clamped: clamped || outside }
-            }
-            BlendKind::Two { i, t } => {
-                let (cd0, cm0, c0) = eval(i);
-                let (cd1, cm1, c1) = eval(i + 1);
-                PolarLookup {
-                    cd: cd0 + t * (cd1 - cd0),
-                    cm: cm0 + t * (cm1 - cm0),
-                    clamped: (c0 && t < 1.0) || (c1 && t > 0.0),
-                }
-            }
-            BlendKind::Nan => PolarLookup { cd: f64::NAN, cm: f64::NAN, clamped: true },
-        }
+        blend_polars!(blend, |i| self.polars[i].branch.eval_from(cl, &mut hints[i]))
     }
 
     /// The polars, sorted by flap angle.

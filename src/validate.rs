@@ -1023,9 +1023,11 @@ struct Flown {
 }
 
 /// Flights whose rows put the linear longitudinal model beside the flight, and the other CG positions (VLM x, m)
-/// it is evaluated at: the optimised wing on FG-WingX-02's CG and between.
+/// it is evaluated at: the optimised wing on FG-WingX-02's CG and between; FG-WingX-02 further forward, where its
+/// margin is what the optimised wing's damped phugoid would need 3.61 cm further aft (the same outline and neutral
+/// point), to show what that does to the flight-test period (docs/thesis-wings.md).
 const LONGITUDINAL_ROWS: &[(&str, &[f64])] =
-    &[("phugoid-flight-test", &[]), ("fg-wingx-02-stability", &[]), ("optimised-stable", &[0.21, 0.22, 0.23, 0.24, 0.25])];
+    &[("phugoid-flight-test", &[0.19, 0.2]), ("fg-wingx-02-stability", &[]), ("optimised-stable", &[0.21, 0.22, 0.23, 0.24, 0.25])];
 
 /// Flights whose rows put the linear lateral model beside the flight.
 const LINEAR_ROWS: &[&str] = &["fg-wingx-02-stability", "unstable-pid", "unstable-curve-flight"];

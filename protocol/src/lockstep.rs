@@ -430,16 +430,41 @@ enum Bucket {
     Idle = 3,
 }
 
-/// Time per [`Bucket`], with the clock read only when the bucket changes.
+/// Time per [`Bucket`], with the clock read only when the bucket changes. The clock is the CPU's time-stamp
+/// counter where there is one (x86-64: `rdtsc`, a few nanoseconds, where `Instant::now` costs 20-35 here and
+/// was read 50 000 times per default flight); the counts are turned into time at the end against `Instant`
+/// over the whole run (the counter runs at a constant rate: `constant_tsc`).
 struct Buckets {
-    total: [Duration; 4],
+    ticks: [u64; 4],
     current: Bucket,
-    mark: Instant,
+    mark: u64,
+    start_ticks: u64,
+    start: Instant,
+}
+
+/// A monotonic count: the time-stamp counter on x86-64, nanoseconds since `base` elsewhere.
+#[inline(always)]
+fn ticks(base: &Instant) -> u64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        let _ = base;
+        // SAFETY: `rdtsc` exists on every x86-64 CPU and has no preconditions.
+        #[allow(unused_unsafe)]
+        unsafe {
+            std::arch::x86_64::_rdtsc()
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        base.elapsed().as_nanos() as u64
+    }
 }
 
 impl Buckets {
     fn new() -> Buckets {
-        Buckets { total: [Duration::ZERO; 4], current: Bucket::Idle, mark: Instant::now() }
+        let start = Instant::now();
+        let t = ticks(&start);
+        Buckets { ticks: [0; 4], current: Bucket::Idle, mark: t, start_ticks: t, start }
     }
 
     /// Charge the time since the last switch to the current bucket and make `to` current (no clock read if
@@ -447,15 +472,19 @@ impl Buckets {
     #[inline]
     fn switch(&mut self, to: Bucket) {
         if to != self.current {
-            let now = Instant::now();
-            self.total[self.current as usize] += now - self.mark;
+            let now = ticks(&self.start);
+            self.ticks[self.current as usize] += now.saturating_sub(self.mark);
             self.mark = now;
             self.current = to;
         }
     }
 
-    fn total(&self, b: Bucket) -> Duration {
-        self.total[b as usize]
+    /// Close the current bucket and give each bucket's time, `[Dynamics, Aero, Controller, Idle]`.
+    fn finish(&mut self) -> [Duration; 4] {
+        self.switch(if self.current == Bucket::Idle { Bucket::Dynamics } else { Bucket::Idle });
+        let elapsed = self.start.elapsed();
+        let total = ticks(&self.start).saturating_sub(self.start_ticks).max(1) as f64;
+        self.ticks.map(|t| elapsed.mul_f64(t as f64 / total))
     }
 }
 
@@ -542,10 +571,10 @@ pub fn run_in_process<W: Write>(
         && result.is_ok() {
             result = Err(e.into());
         }
-    clock.switch(Bucket::Idle);
-    st.dynamics_time_s = clock.total(Bucket::Dynamics).as_secs_f64();
-    st.aero_time_s = clock.total(Bucket::Aero).as_secs_f64();
-    st.controller_time_s = clock.total(Bucket::Controller).as_secs_f64();
+    let [dynamics_time, aero_time, controller_time, _] = clock.finish();
+    st.dynamics_time_s = dynamics_time.as_secs_f64();
+    st.aero_time_s = aero_time.as_secs_f64();
+    st.controller_time_s = controller_time.as_secs_f64();
     st.wall_time_s = start.elapsed().as_secs_f64();
     (st, result)
 }

@@ -500,10 +500,55 @@ pub struct InProcessStats {
     pub wall_time_s: f64,
 }
 
+/// Rows per batch handed from the in-process loop to its writer thread, and batches in circulation.
+const ROWS_PER_BATCH: usize = 128;
+const BATCHES: usize = 6;
+
+/// One output row as the loop saw it: what [`TrajectoryRecorder::write_row`] takes.
+#[derive(Clone, Copy)]
+struct Row {
+    t_s: f64,
+    state: State,
+    forces: Forces,
+}
+
+/// The loop's side of the writer thread: rows collect in a batch; a full batch goes to the writer, and an
+/// empty one comes back. All batches are allocated before the loop, so recording allocates nothing.
+struct RowSender {
+    batch: Vec<Row>,
+    full: std::sync::mpsc::SyncSender<Vec<Row>>,
+    empty: std::sync::mpsc::Receiver<Vec<Row>>,
+}
+
+/// The writer thread is gone (it failed writing; its error comes from `join`).
+struct WriterGone;
+
+impl RowSender {
+    #[inline]
+    fn push(&mut self, row: Row) -> Result<(), WriterGone> {
+        self.batch.push(row);
+        if self.batch.len() == ROWS_PER_BATCH {
+            self.send()?;
+            self.batch = self.empty.recv().map_err(|_| WriterGone)?;
+        }
+        Ok(())
+    }
+
+    fn send(&mut self) -> Result<(), WriterGone> {
+        let batch = std::mem::take(&mut self.batch);
+        self.full.send(batch).map_err(|_| WriterGone)
+    }
+}
+
 /// All three cores in this process, plain function calls, the same schedule and the same message structs as the
 /// three-process run. `progress(k)` is called ten times per simulated second. Stops at a signal (rows so far
 /// are flushed).
-pub fn run_in_process<W: Write>(
+///
+/// The rows are formatted and written by a second thread (formatting a row, 33 shortest round-trip decimals,
+/// costs as much as two aero evaluations): the loop copies each row into a batch, the thread writes the
+/// batches through `rec` in order, so the file has the same bytes. A write error stops the loop at the next
+/// full batch and is returned.
+pub fn run_in_process<W: Write + Send>(
     sched: &Schedule,
     dynamics: &mut dyn DynamicsCore,
     aero: &mut dyn AeroCore,
@@ -522,7 +567,13 @@ pub fn run_in_process<W: Write>(
     // read costs about as much as a fill_state here). Recording and progress go to `Bucket::Idle`.
     let mut clock = Buckets::new();
     let mut to_status = 0u64;
-    let mut body = || -> Result<(), LoopError> {
+    let (full_tx, full_rx) = std::sync::mpsc::sync_channel::<Vec<Row>>(BATCHES);
+    let (empty_tx, empty_rx) = std::sync::mpsc::channel::<Vec<Row>>();
+    for _ in 1..BATCHES {
+        let _ = empty_tx.send(Vec::with_capacity(ROWS_PER_BATCH));
+    }
+    let mut rows = RowSender { batch: Vec::with_capacity(ROWS_PER_BATCH), full: full_tx, empty: empty_rx };
+    let mut body = |rows: &mut RowSender| -> Result<(), LoopError> {
         for (k, plan) in sched.ticks() {
             if signals::stop_requested() {
                 return Err(WaitError::Stopped(stop_reason()).into());
@@ -550,7 +601,9 @@ pub fn run_in_process<W: Write>(
             }
             if plan.output {
                 clock.switch(Bucket::Idle);
-                rec.write_row(sched.time_s(k), &state, &forces)?;
+                if rows.push(Row { t_s: sched.time_s(k), state, forces }).is_err() {
+                    return Ok(()); // the writer's error is the result
+                }
             }
             if to_status == 0 {
                 clock.switch(Bucket::Idle);
@@ -566,8 +619,25 @@ pub fn run_in_process<W: Write>(
         }
         Ok(())
     };
-    let mut result = body();
-    if let Err(e) = rec.flush()
+    let (mut result, written) = std::thread::scope(|scope| {
+        let writer = scope.spawn(move || -> std::io::Result<()> {
+            for mut batch in full_rx {
+                for r in &batch {
+                    rec.write_row(r.t_s, &r.state, &r.forces)?;
+                }
+                batch.clear();
+                let _ = empty_tx.send(batch);
+            }
+            rec.flush()
+        });
+        let result = body(&mut rows);
+        // The rows so far, then the end of the stream: the writer writes them, flushes and ends.
+        let _ = rows.send();
+        drop(rows);
+        let written = writer.join().unwrap_or_else(|_| Err(std::io::Error::other("the trajectory writer panicked")));
+        (result, written)
+    });
+    if let Err(e) = written
         && result.is_ok() {
             result = Err(e.into());
         }

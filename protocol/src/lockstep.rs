@@ -648,3 +648,88 @@ pub fn run_in_process<W: Write + Send>(
     st.wall_time_s = start.elapsed().as_secs_f64();
     (st, result)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::Rates;
+
+    /// A falling point mass: enough state to make every row different.
+    struct Fall(f64, f64);
+    impl DynamicsCore for Fall {
+        fn fill_state(&mut self, out: &mut State) {
+            out.pos_ned = [0.0, 0.0, self.0];
+            out.vel_body = [0.0, 0.0, self.1];
+        }
+        fn apply_forces(&mut self, _: &Forces) -> Result<(), CoreError> {
+            Ok(())
+        }
+        fn integrate(&mut self, dt: f64) -> Result<(), CoreError> {
+            self.0 += dt * self.1;
+            self.1 += dt * 9.81;
+            Ok(())
+        }
+    }
+    struct NoAero;
+    impl AeroCore for NoAero {
+        fn evaluate(&mut self, s: &State, _: &FlapCommand, out: &mut Forces) -> Result<(), CoreError> {
+            out.force_body = [0.0, 0.0, -0.1 * s.vel_body[2]];
+            Ok(())
+        }
+    }
+    struct NoController;
+    impl ControllerCore for NoController {
+        fn step(&mut self, _: f64, _: &State, _: &mut FlapCommand) -> Result<(), CoreError> {
+            Ok(())
+        }
+    }
+
+    /// Accepts `room` bytes, then fails every write.
+    struct Full {
+        room: usize,
+        got: Vec<u8>,
+    }
+    impl Write for Full {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            if self.got.len() + buf.len() > self.room {
+                return Err(std::io::Error::new(std::io::ErrorKind::StorageFull, "disk full"));
+            }
+            self.got.extend_from_slice(buf);
+            Ok(buf.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    fn run(room: usize) -> (InProcessStats, Result<(), LoopError>, Vec<u8>) {
+        // 20 s at 1000 Hz, a row every 10 ticks: 2001 rows, 16 batches.
+        let sched = Schedule::new(&Rates::default(), 20.0).unwrap();
+        let mut rec = TrajectoryRecorder::new(Full { room, got: Vec::new() }, &[]).unwrap();
+        let (st, r) = run_in_process(&sched, &mut Fall(-100.0, 0.0), &mut NoAero, &mut NoController, &mut rec, &mut |_| {});
+        let got = match rec.into_inner() {
+            Ok(w) => w.got,
+            Err(_) => Vec::new(),
+        };
+        (st, r, got)
+    }
+
+    /// Every row reaches the file through the writer thread, in order; a write error ends the run with that error.
+    #[test]
+    fn writer_thread_writes_every_row_and_reports_a_write_error() {
+        let (st, r, got) = run(usize::MAX);
+        r.unwrap();
+        assert_eq!(st.ticks, 20_001);
+        let text = String::from_utf8(got).unwrap();
+        let times: Vec<f64> = text.lines().skip(1).map(|l| l.split(',').next().unwrap().parse().unwrap()).collect();
+        assert_eq!(times.len(), 2001);
+        assert!(times.iter().enumerate().all(|(i, t)| *t == (i as u64 * 10_000_000) as f64 / 1e9));
+        // Room for the header and part of the first 64 KiB: the recorder's buffer fails to drain.
+        let (st, r, _) = run(100_000);
+        match r {
+            Err(LoopError::Io(e)) => assert_eq!(e.kind(), std::io::ErrorKind::StorageFull),
+            other => panic!("{other:?}"),
+        }
+        assert!(st.ticks < 20_001, "the loop stopped early: {} ticks", st.ticks);
+    }
+}

@@ -15,7 +15,7 @@ pub mod rigid_body;
 pub mod state;
 pub mod trim;
 
-pub use air_data::{air_data, AirData};
+pub use air_data::{air_data, velocity_air_body, AirData};
 pub use attitude::{euler_from_quat, quat_from_euler};
 pub use dopri::Tolerance;
 pub use error::{DynamicsError, Result};

@@ -22,6 +22,14 @@ pub type CoreError = Box<dyn std::error::Error + Send + Sync>;
 pub trait DynamicsCore {
     /// Write the current flight state into `out`'s payload (not its header).
     fn fill_state(&mut self, out: &mut State);
+    /// Write at least what an aero core reads (`velocity_air_body`, `omega_body`, `density`) with the bits
+    /// `fill_state` would give them; other fields may keep what the last fill left. The in-process runner calls
+    /// it on ticks where only aero reads the state (12 000 of the 18 000 fills of the default flight), so the
+    /// Euler angles and flight path are not computed for nobody. A wrapper core should forward it. Default:
+    /// `fill_state`.
+    fn fill_state_for_aero(&mut self, out: &mut State) {
+        self.fill_state(out)
+    }
     /// Take the loads of an aero tick; they are held until the next one (zero-order hold).
     fn apply_forces(&mut self, forces: &Forces) -> Result<(), CoreError>;
     /// Advance one tick.
@@ -580,7 +588,11 @@ pub fn run_in_process<W: Write + Send>(
             }
             if plan.state || plan.output {
                 clock.switch(Bucket::Dynamics);
-                dynamics.fill_state(&mut state);
+                if plan.controller || plan.output {
+                    dynamics.fill_state(&mut state);
+                } else {
+                    dynamics.fill_state_for_aero(&mut state);
+                }
                 // The same header fields a core would see over the bus (only `seq` differs: not for cores).
                 state.header = header::<State>(k, sched, Role::Dynamics);
             }

@@ -276,7 +276,7 @@ pub fn step(a: StepArgs) -> Result<i32> {
         force_body: Vector3::new(-0.5, 0.1, -11.5),
         moment_body: Vector3::new(0.01, -0.02, 0.003),
     };
-    let (mut t_step, mut t_air) = (Vec::new(), Vec::new());
+    let (mut t_step, mut t_air, mut t_va) = (Vec::new(), Vec::new(), Vec::new());
     let mut err = None;
     for _ in 0..a.batches {
         // Restart each batch so the state stays in the benchmark's regime.
@@ -289,6 +289,9 @@ pub fn step(a: StepArgs) -> Result<i32> {
         t_air.push(time_batch(a.batch, |_| {
             black_box(dynamics::air_data(black_box(&state), black_box(&env)));
         }));
+        t_va.push(time_batch(a.batch, |_| {
+            black_box(dynamics::velocity_air_body(black_box(&state), black_box(&env)));
+        }));
     }
     if let Some(e) = err {
         return Err(e).context("RK4 step failed");
@@ -299,6 +302,7 @@ pub fn step(a: StepArgs) -> Result<i32> {
         timings: vec![
             Timing::from_batches("rk4 step (held wrench)", a.batch, &t_step),
             Timing::from_batches("air_data", a.batch, &t_air),
+            Timing::from_batches("velocity_air_body", a.batch, &t_va),
         ],
     };
     if a.json {

@@ -115,6 +115,17 @@ impl DynamicsCore for DynamicsAdapter {
         out.altitude = a.altitude;
     }
 
+    /// The state and the air-relative velocity, not the angles: what aero reads.
+    fn fill_state_for_aero(&mut self, out: &mut State) {
+        let q = self.state.ned_from_body.quaternion();
+        out.pos_ned = self.state.pos_ned.into();
+        out.vel_body = self.state.vel_body.into();
+        out.ned_from_body = [q.w, q.i, q.j, q.k];
+        out.omega_body = self.state.omega_body.into();
+        out.velocity_air_body = dynamics::velocity_air_body(&self.state, &self.env).into();
+        out.density = self.env.density;
+    }
+
     fn apply_forces(&mut self, f: &Forces) -> Result<(), CoreError> {
         self.wrench = dynamics::Wrench { force_body: Vector3::from(f.force_body), moment_body: Vector3::from(f.moment_body) };
         Ok(())

@@ -880,6 +880,10 @@ impl<D: DynamicsCore> DynamicsCore for FaultyDynamics<D> {
         self.inner.fill_state(out)
     }
 
+    fn fill_state_for_aero(&mut self, out: &mut State) {
+        self.inner.fill_state_for_aero(out)
+    }
+
     fn apply_forces(&mut self, forces: &Forces) -> Result<(), CoreError> {
         match &mut self.forces {
             None => self.inner.apply_forces(forces),

@@ -99,14 +99,8 @@ pub fn initial_state(s: &dynamics::RigidBodyState) -> InitialState {
 
 impl DynamicsCore for DynamicsAdapter {
     fn fill_state(&mut self, out: &mut State) {
+        self.fill_state_for_aero(out);
         let a = dynamics::air_data(&self.state, &self.env);
-        let q = self.state.ned_from_body.quaternion();
-        out.pos_ned = self.state.pos_ned.into();
-        out.vel_body = self.state.vel_body.into();
-        out.ned_from_body = [q.w, q.i, q.j, q.k];
-        out.omega_body = self.state.omega_body.into();
-        out.velocity_air_body = a.velocity_air_body.into();
-        out.density = self.env.density;
         out.airspeed = a.airspeed;
         out.alpha = a.alpha;
         out.beta = a.beta;
@@ -115,13 +109,10 @@ impl DynamicsCore for DynamicsAdapter {
         out.altitude = a.altitude;
     }
 
-    /// The state and the air-relative velocity, not the angles: what aero reads.
+    /// The state and the air-relative velocity, not the angles: what aero reads (`fill_state` adds the rest).
     fn fill_state_for_aero(&mut self, out: &mut State) {
-        let q = self.state.ned_from_body.quaternion();
-        out.pos_ned = self.state.pos_ned.into();
-        out.vel_body = self.state.vel_body.into();
-        out.ned_from_body = [q.w, q.i, q.j, q.k];
-        out.omega_body = self.state.omega_body.into();
+        let s = initial_state(&self.state);
+        (out.pos_ned, out.vel_body, out.ned_from_body, out.omega_body) = (s.pos_ned, s.vel_body, s.ned_from_body, s.omega_body);
         out.velocity_air_body = dynamics::velocity_air_body(&self.state, &self.env).into();
         out.density = self.env.density;
     }

@@ -639,8 +639,34 @@ struct Longitudinal {
     speed: f64,
     flight_path: f64,
     derivs: LongitudinalDerivatives,
+    reference: LongitudinalReference,
     static_margin: f64,
     modes: LongitudinalModes,
+    /// Pitch inertia of the wing's panels as a homogeneous plate about the plate's own centroid (kg m^2): the
+    /// least any CG can give that plate (parallel axes), `None` when the flight's inertia was not estimated.
+    iyy_plate_min: Option<f64>,
+}
+
+impl Longitudinal {
+    /// The modes with `Cm_q` and `Iyy` scaled by these factors, everything else as trimmed.
+    fn modes_scaled(&self, cm_q: f64, iyy: f64) -> Option<LongitudinalModes> {
+        let d = LongitudinalDerivatives { cm_q: self.derivs.cm_q * cm_q, ..self.derivs };
+        longitudinal::modes(&d, &LongitudinalReference { iyy: self.reference.iyy * iyy, ..self.reference })
+    }
+}
+
+/// The `x` in `[lo, hi]` where the monotonic `f(x)` equals `target` (bisection); `None` when not bracketed.
+fn solve_monotonic(lo: f64, hi: f64, target: f64, f: impl Fn(f64) -> Option<f64>) -> Option<f64> {
+    let (mut a, mut b) = (lo, hi);
+    let fa = f(a)? - target;
+    if fa * (f(b)? - target) > 0.0 {
+        return None;
+    }
+    for _ in 0..60 {
+        let m = 0.5 * (a + b);
+        if (f(m)? - target) * fa > 0.0 { a = m } else { b = m }
+    }
+    Some(0.5 * (a + b))
 }
 
 /// The glide a wing trims to with the flap `flap_rad` held: `Cm(alpha) = 0` about the CG (bisection on a 0.25 deg
@@ -648,7 +674,15 @@ struct Longitudinal {
 /// and `tan(gamma) = -CD / CL` (iterated three times: the polars depend on Re), then the longitudinal derivatives
 /// there (the aero library's central differences; `CD_alpha` and the `u` derivatives by central differences of
 /// its coefficients) and Etkin & Reid's linear model.
-fn longitudinal_at(wing: &Path, opts: &aero::LoadOptions, cg_vlm: [f64; 3], flap_rad: f64, mass: f64, iyy: f64, density: f64) -> Result<Longitudinal> {
+fn longitudinal_at(
+    wing: &Path,
+    opts: &aero::LoadOptions,
+    cg_vlm: [f64; 3],
+    flap_rad: f64,
+    mass: f64,
+    (iyy, estimated): (f64, bool),
+    density: f64,
+) -> Result<Longitudinal> {
     let model = aero::AeroModel::load(wing, &opts.clone().with_cg(Some(cg_vlm)))
         .with_context(|| format!("loading wing {}", wing.display()))?;
     let mut ws = model.workspace();
@@ -707,7 +741,23 @@ fn longitudinal_at(wing: &Path, opts: &aero::LoadOptions, cg_vlm: [f64; 3], flap
     };
     let reference = LongitudinalReference { speed, density, area: rf.area, chord: rf.chord, mass, gravity: g, flight_path: gamma, iyy };
     let modes = longitudinal::modes(&derivs, &reference).context("the longitudinal roots do not split into two pairs")?;
-    Ok(Longitudinal { cg_x: cg_vlm[0], alpha, speed, flight_path: gamma, derivs, static_margin: aero::analysis::static_margin(&model, &d), modes })
+    let iyy_plate_min = if estimated {
+        let c = dynamics::mass::MassProperties::estimate_from_plates(mass, &model.panel_quads_body(), 0.0)?.centroid_body;
+        Some(iyy - mass * (c.x * c.x + c.z * c.z))
+    } else {
+        None
+    };
+    Ok(Longitudinal {
+        cg_x: cg_vlm[0],
+        alpha,
+        speed,
+        flight_path: gamma,
+        derivs,
+        reference,
+        static_margin: aero::analysis::static_margin(&model, &d),
+        modes,
+        iyy_plate_min,
+    })
 }
 
 /// The linear longitudinal model of the flight `out_dir` holds (summary.json's plan: CG, mass, Iyy; the flight's
@@ -718,7 +768,7 @@ fn longitudinal_models(wing: &Path, opts: &aero::LoadOptions, out_dir: &Path, tr
     let cg = plan["cg_vlm"].as_array().context("plan.cg_vlm")?;
     let cg = [num(&cg[0], "cg_vlm")?, num(&cg[1], "cg_vlm")?, num(&cg[2], "cg_vlm")?];
     let mass = num(&plan["mass_kg"], "mass_kg")?;
-    let iyy = num(&plan["inertia_body"][1][1], "inertia_body")?;
+    let iyy = (num(&plan["inertia_body"][1][1], "inertia_body")?, plan["inertia_estimated"].as_bool().unwrap_or(false));
     let density = summary_field(out_dir, &["plan", "density"]).and_then(|v| v.as_f64()).unwrap_or(1.225);
     let all = (0, tr.len().saturating_sub(1));
     let flaps: Vec<f64> = tr.names().iter().filter(|n| n.starts_with("flap_")).filter_map(|n| mean_over(tr, n, all)).collect();
@@ -805,6 +855,36 @@ fn pitch_cause(models: &[Longitudinal], r: &FlightResults) -> Option<String> {
         );
     }
     Some(s)
+}
+
+/// What the thesis's "the time the wing needs to balance itself is about 50 seconds" (6.2.1) asks of the optimised
+/// wing's linear model, and whether the thesis's other numbers leave room for it. The phugoid needs
+/// `zeta = ln 20 / (50 s w_n)` (5 % left after 50 s). Two inputs raise it: the pitch damping `Cm_q` and a smaller
+/// `Iyy` (measured sensitivities, docs/thesis-wings.md). Each is bounded by the thesis: `Cm_q` by FG-WingX-02's
+/// flight-test phugoid (same outline, same VLM: its period lengthens with `Cm_q` and must stay in Table 4's band),
+/// `Iyy` by its inertia model (4.3: a homogeneous plate, whose least `Iyy` about any CG is the one about its own
+/// centroid). Returns the text and whether the damping at both bounds together still falls short.
+fn settling_cause(fg: &Longitudinal, opt: &Longitudinal) -> Option<(String, bool)> {
+    let w = opt.modes.phugoid.natural_frequency()?;
+    let need = 20f64.ln() / (50.0 * w);
+    let zeta = |cm_q: f64, iyy: f64| opt.modes_scaled(cm_q, iyy)?.phugoid.damping_ratio();
+    let fg_period = |cm_q: f64| fg.modes_scaled(cm_q, 1.0)?.phugoid.period_s();
+    let (lo, hi) = PHUGOID_BAND_S;
+    let cm_q_need = solve_monotonic(1.0, 5.0, need, |k| zeta(k, 1.0))?;
+    let fg_at_need = fg_period(cm_q_need)?;
+    let cm_q_max = solve_monotonic(1.0, 5.0, hi, fg_period)?;
+    let iyy_need = solve_monotonic(0.01, 1.0, need, |k| zeta(1.0, k))?;
+    let iyy_min = opt.iyy_plate_min? / opt.reference.iyy;
+    let bound = zeta(cm_q_max, iyy_min)?;
+    let text = format!(
+        "what \"balances itself in about 50 s\" needs: phugoid zeta {need:.3} (5 % left after 50 s); the linear model \
+         reaches it with Cm_q x{cm_q_need:.2}, but FG-WingX-02's flight-test phugoid (same outline and VLM) then runs \
+         {fg_at_need:.2} s, outside Table 4's {lo:.1}-{hi:.1} s (Cm_q x{cm_q_max:.2} at most); or with Iyy x{iyy_need:.2}, \
+         below the x{iyy_min:.2} a homogeneous plate of these panels has about its own centroid (4.3: the least Iyy of \
+         any CG); at both bounds together zeta {bound:.3}, 5 % left after {:.0} s",
+        20f64.ln() / (bound * w)
+    );
+    Some((text, bound < need && fg_at_need > hi && iyy_need < iyy_min))
 }
 
 /// How a curve flight leaves controlled flight: the first time a flap reaches the actuator limit (15 deg), the
@@ -1117,6 +1197,23 @@ fn scenario_aero(scenario: &Path) -> Result<(PathBuf, aero::LoadOptions)> {
     Ok((s.wing, opts))
 }
 
+/// The optimised wing's failed pitch rows become explained misses when [`settling_cause`] shows, from the flight
+/// test's and the optimised wing's linear models, that the thesis leaves no room for its 50 s.
+fn explain_settling(flown: &[Flown], rows: &mut [Row]) {
+    let model = |name: &str| flown.iter().find(|f| f.spec.name == name)?.longitudinal.as_deref()?.first();
+    let (Some(fg), Some(opt)) = (model("phugoid-flight-test"), model("optimised-stable")) else { return };
+    let Some((text, explained)) = settling_cause(fg, opt) else { return };
+    for r in rows.iter_mut().filter(|r| r.scenario == "optimised-stable") {
+        if r.quantity == "pitch stability" || r.quantity.starts_with("time to settle") {
+            let miss = explained && r.verdict == Verdict::Fail;
+            let _ = write!(r.nuri, "; {}{text}", if miss { "the thesis's other numbers exclude it (measured): " } else { "" });
+            if miss {
+                r.verdict = Verdict::Explained;
+            }
+        }
+    }
+}
+
 fn assemble(flown: &[Flown], glide_best: &[(GlideRef, Result<BestGlide>)]) -> Vec<Row> {
     let mut rows = Vec::new();
     for f in flown {
@@ -1143,6 +1240,7 @@ fn assemble(flown: &[Flown], glide_best: &[(GlideRef, Result<BestGlide>)]) -> Ve
             Err(e) => rows.push(row(f.spec.name, "flight", f.spec.what, format!("failed: {e:#}"), Verdict::Fail)),
         }
     }
+    explain_settling(flown, &mut rows);
     let mut got = Vec::new();
     for (g, res) in glide_best {
         let q = format!("best glide ratio, {} (alpha sweep, flap {} deg)", g.wing, g.flap_deg);

@@ -81,6 +81,43 @@ fn fg_wingx_02_is_dynamically_stable_in_pitch() {
     assert!(f["pitch_divergence"].is_null(), "{report}");
 }
 
+#[test]
+fn optimised_wing_misses_the_thesis_settling_time_for_a_measured_reason() {
+    // Table 8's start, 40 s (eight phugoid periods), beside the flight test (25 s): the optimised wing's phugoid is
+    // nearly undamped, as its linear model says, and the thesis's own bounds (FG-WingX-02's flight-test period on
+    // Cm_q, the homogeneous plate's least Iyy) leave the 50 s out of reach.
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let dir = std::env::temp_dir().join(format!("nuri-validate-settling-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = Command::new(env!("CARGO_BIN_EXE_nuri"))
+        .args(["validate", "--only", "phugoid-flight-test", "--only", "optimised-stable", "--in-process", "--max-duration", "40"])
+        .arg("--scenarios")
+        .arg(root.join("configs/scenarios"))
+        .arg("--report")
+        .arg(dir.join("validation.md"))
+        .arg("--work")
+        .arg(dir.join("work"))
+        .output()
+        .unwrap();
+    let report = std::fs::read_to_string(dir.join("validation.md")).unwrap_or_default();
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(out.status.code().is_some(), "{}", String::from_utf8_lossy(&out.stderr));
+    let row = report.lines().find(|l| l.starts_with("| optimised-stable | pitch stability")).expect("pitch row");
+    assert!(row.ends_with("| explained (miss with a measured cause) |"), "{row}");
+    let number = |after: &str| -> f64 {
+        let tail = row.split(after).nth(1).unwrap_or_else(|| panic!("{after:?} not in {row}"));
+        tail.trim_start_matches('x').split(|c: char| !(c.is_ascii_digit() || c == '.')).next().unwrap().parse().unwrap()
+    };
+    // Flown and linear damping agree and are far below what 50 s needs.
+    let (need, flown) = (number("needs: phugoid zeta "), number("period, zeta "));
+    assert!(flown < 0.5 * need, "flown zeta {flown} vs needed {need}: {row}");
+    // Cm_q: the scale the 50 s needs lengthens the flight test's phugoid past Table 4's band.
+    assert!(number("reaches it with Cm_q x") > number("(Cm_q x"), "{row}");
+    assert!(number("phugoid (same outline and VLM) then runs ") > 6.1, "{row}");
+    // Iyy: the scale it needs lies below the plate's least.
+    assert!(number("or with Iyy x") < number("below the x"), "{row}");
+}
+
 /// The verdict cell of the report's row for `scenario` whose quantity starts with `quantity`.
 fn verdict<'a>(report: &'a str, scenario: &str, quantity: &str) -> &'a str {
     let prefix = format!("| {scenario} | {quantity}");

@@ -132,6 +132,14 @@ const SCENARIOS: &[ScenarioSpec] = &[
         }),
     },
     ScenarioSpec {
+        name: "unstable-ziegler-nichols",
+        file: "unstable-ziegler-nichols",
+        force_velocity: None,
+        what: "unstable wing, P-only pitch loop at Algorithm 6's kp_crit = 50: the period of its oscillation beside \
+               T_crit = 0.14 s",
+        best_glide: None,
+    },
+    ScenarioSpec {
         name: "unstable-curve-flight",
         file: "unstable-curve-flight",
         force_velocity: None,
@@ -322,6 +330,7 @@ fn rows_for(name: &str, tr: &Trajectory, r: &FlightResults, lin: Option<&Linear>
                 _ => row(name, "pitch divergence, time to double", thesis, "does not diverge".into(), Verdict::Fail),
             });
         }
+        "unstable-ziegler-nichols" => rows.push(critical_oscillation_row(name, tr)),
         "unstable-pid" => {
             let held = r.pitch_divergence.is_none()
                 && r.pitch_oscillation.as_ref().is_none_or(|o| o.stability != Stability::Divergent)
@@ -885,6 +894,43 @@ fn settling_cause(fg: &Longitudinal, opt: &Longitudinal) -> Option<(String, bool
         20f64.ln() / (bound * w)
     );
     Some((text, bound < need && fg_at_need > hi && iyy_need < iyy_min))
+}
+
+/// Algorithm 6's Ziegler-Nichols numbers against a P-only loop at `kp_crit`: the pitch rate's oscillation from the
+/// start until an elevon first reaches its 15 deg limit (the linear part). Its period is set by the loop's
+/// stiffness `kp |M_delta| / Iyy`, so `(T_crit / T)^2` is the `Iyy / |M_delta|` the thesis's period implies, as a
+/// multiple of Nuri's, at this flight's speed.
+fn critical_oscillation_row(name: &str, tr: &Trajectory) -> Row {
+    let (q, th) = ("P-only pitch loop at kp_crit = 50: oscillation", "T_crit 0.14 s, neither growing nor decaying (Algorithm 6)");
+    let t = tr.time();
+    let flaps: Vec<&[f64]> = tr.names().iter().filter(|n| n.starts_with("flap_")).filter_map(|n| tr.column(n)).collect();
+    let (Some(rate), Some(v)) = (tr.column("q_radps"), tr.column("airspeed_mps")) else {
+        return row(name, q, th, "no q or airspeed".into(), Verdict::Report);
+    };
+    let end = (0..t.len()).find(|&i| flaps.iter().any(|f| f[i].abs() >= 14.9 * DEG)).unwrap_or(t.len());
+    match flight::signal::oscillation(&t[..end], &rate[..end], 1e-5, 0.02) {
+        Ok(o) => row(
+            name,
+            q,
+            th,
+            format!(
+                "period {:.3} s (periods {}) before an elevon reaches 15 deg at {:.2} s, amplitude x{:.2} per period \
+                 ({:?}); at {:.2} m/s the thesis's 0.14 s implies Iyy / |M_delta| x{:.2} of Nuri's",
+                o.mean_period_s,
+                list(&o.periods_s, 3),
+                t.get(end).copied().unwrap_or(f64::NAN),
+                o.amplitude_ratio_per_period,
+                o.stability,
+                v[0],
+                (0.14 / o.mean_period_s).powi(2)
+            )
+            .replace("Divergent", "grows")
+            .replace("Damped", "decays")
+            .replace("Neutral", "sustained"),
+            Verdict::Report,
+        ),
+        Err(e) => row(name, q, th, format!("no oscillation before the elevons saturate: {e}"), Verdict::Report),
+    }
 }
 
 /// How a curve flight leaves controlled flight: the first time a flap reaches the actuator limit (15 deg), the

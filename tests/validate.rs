@@ -118,6 +118,18 @@ fn optimised_wing_misses_the_thesis_settling_time_for_a_measured_reason() {
     assert!(number("or with Iyy x") < number("below the x"), "{row}");
 }
 
+#[test]
+fn p_only_loop_at_the_critical_gain_oscillates_near_the_thesis_period() {
+    // Algorithm 6's kp_crit = 50, P only: the period is the loop's stiffness (elevon power over pitch inertia), so
+    // it checks the plate inertia and the elevons against the thesis's model; the thesis found 0.14 s.
+    let (_, report) = validate("unstable-ziegler-nichols", 1.5);
+    let row = report.lines().find(|l| l.starts_with("| unstable-ziegler-nichols | P-only")).expect("row");
+    let period: f64 = row.split("| period ").nth(1).expect("period").split(' ').next().unwrap().parse().unwrap();
+    assert!((period / 0.14 - 1.0).abs() < 0.25, "period {period} s vs T_crit 0.14 s: {row}");
+    // Nuri's wing is less stable in pitch than the thesis's: no gain holds it without the D term (grows).
+    assert!(row.contains("(grows)"), "{row}");
+}
+
 /// The verdict cell of the report's row for `scenario` whose quantity starts with `quantity`.
 fn verdict<'a>(report: &'a str, scenario: &str, quantity: &str) -> &'a str {
     let prefix = format!("| {scenario} | {quantity}");

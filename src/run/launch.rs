@@ -79,24 +79,52 @@ pub fn find_binaries(roles: &[Role], quiet: bool) -> Result<Vec<PathBuf>> {
     Ok(paths)
 }
 
-/// Service binaries older than the running nuri were probably built from older library sources: the
-/// three-process run would then not be the in-process run. Say so (a warning: nuri may have been rebuilt for
-/// something else).
+/// Service binaries older than the library sources of the workspace nuri was built from were built from older
+/// physics: the three-process run would then not be the in-process run. Say so. Compared with the sources, not
+/// with nuri itself: cargo leaves an up-to-date service binary untouched when only the CLI is rebuilt. Without
+/// that workspace (an installed nuri) there is nothing to compare with.
 fn warn_if_older(paths: &[PathBuf], quiet: bool) {
     let mtime = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
-    let Some(own) = std::env::current_exe().ok().as_deref().and_then(mtime) else { return };
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    // A service binary is named after its crate's folder and built from it, the protocol and the lock file.
+    let sources = |name: &str| [name, "protocol", "Cargo.lock"].iter().filter_map(|d| newest_mtime(&root.join(d))).max();
     let old: Vec<String> = paths
         .iter()
-        .filter(|p| mtime(p).is_some_and(|t| t + Duration::from_secs(1) < own))
-        .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .filter_map(|p| p.file_name().map(|n| (p, n.to_string_lossy().into_owned())))
+        .filter(|(p, name)| matches!((mtime(p), sources(name)), (Some(t), Some(s)) if t + Duration::from_secs(1) < s))
+        .map(|(_, name)| name)
         .collect();
     if !old.is_empty() && !quiet {
         eprintln!(
-            "nuri: warning: {} older than this nuri; if the libraries changed since, rebuild them \
+            "nuri: warning: {} older than the library sources; rebuild them \
              (cargo build --release -p aero-service -p dynamics-service -p controller-service --bins)",
             old.join(", ")
         );
     }
+}
+
+/// The newest modification time of a file, or of the `.rs` and `Cargo.toml` files below a folder (`target`
+/// and hidden folders skipped).
+fn newest_mtime(path: &Path) -> Option<std::time::SystemTime> {
+    let meta = std::fs::metadata(path).ok()?;
+    if meta.is_file() {
+        return meta.modified().ok();
+    }
+    let mut newest = None;
+    for entry in std::fs::read_dir(path).ok()?.flatten() {
+        let p = entry.path();
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        let t = if p.is_dir() {
+            if name.starts_with('.') || name == "target" { None } else { newest_mtime(&p) }
+        } else if name.ends_with(".rs") || name == "Cargo.toml" {
+            entry.metadata().and_then(|m| m.modified()).ok()
+        } else {
+            None
+        };
+        newest = newest.max(t);
+    }
+    newest
 }
 
 /// How one service process ended.
@@ -536,4 +564,33 @@ fn stop_all(children: &mut Vec<(Role, Child)>, grace: Duration) {
         let _ = c.wait();
     }
     children.clear();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::{SystemTime, UNIX_EPOCH};
+
+    #[test]
+    fn newest_source_counts_rust_files_and_manifests_below_the_folder_only() {
+        let dir = std::env::temp_dir().join(format!("nuri-newest-mtime-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let at = |rel: &str, secs: u64| {
+            let p = dir.join(rel);
+            std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+            let f = std::fs::File::create(&p).unwrap();
+            f.set_modified(UNIX_EPOCH + Duration::from_secs(secs)).unwrap();
+        };
+        at("src/lib.rs", 1_000);
+        at("Cargo.toml", 2_000);
+        at("src/deep/mesh.rs", 3_000);
+        at("target/release/build.rs", 9_000); // build output: skipped
+        at(".git/x.rs", 9_000); // hidden: skipped
+        at("notes.txt", 9_000); // not a source
+        let newest = newest_mtime(&dir);
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(newest, Some(UNIX_EPOCH + Duration::from_secs(3_000)));
+        assert_eq!(newest_mtime(Path::new("/nonexistent/nuri")), None);
+        assert!(newest_mtime(Path::new(env!("CARGO_MANIFEST_DIR")).join("Cargo.lock").as_path()).is_some_and(|t| t < SystemTime::now()));
+    }
 }

@@ -544,6 +544,7 @@ pub fn process_alive(pid: i32) -> bool {
 pub fn cleanup_stale_runs(base: &std::path::Path) -> Vec<String> {
     let mut cleaned = Vec::new();
     let Ok(dir) = std::fs::read_dir(base) else { return cleaned };
+    let mut global_config_loaded = false;
     for entry in dir.flatten() {
         let run_id = entry.file_name().to_string_lossy().into_owned();
         let Ok(naming) = RunNaming::new(&run_id) else { continue };
@@ -558,6 +559,15 @@ pub fn cleanup_stale_runs(base: &std::path::Path) -> Vec<String> {
             continue;
         }
         if let Ok(cfg) = naming.iceoryx_config() {
+            // A dead node whose details cannot be read is cleaned with iceoryx2's global config (node/mod.rs,
+            // `try_remove_stale_resources`), whose first use warns on stderr that no config file was loaded.
+            // Load it quietly: that node's files are in the run's namespace, which `remove_all` removes below.
+            if !global_config_loaded {
+                iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+                let _ = iceoryx2::config::Config::global_config();
+                iceoryx2::prelude::set_log_level_from_env_or_default();
+                global_config_loaded = true;
+            }
             let _ = Node::<Ipc>::list(&cfg, |state| {
                 if let NodeState::Dead(view) = state {
                     let _ = view.try_remove_stale_resources();

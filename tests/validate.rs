@@ -17,12 +17,32 @@ fn validate(name: &str, max_duration: f64) -> (Value, String) {
 
 /// As [`validate`], returning the whole summary.json, the report and the flight's trajectory.csv.
 fn validate_full(name: &str, max_duration: f64) -> (Value, String, String) {
+    let (report, (summary, trajectory)) = validate_run(&[name], max_duration, |work| {
+        let summary = std::fs::read_to_string(work.join(name).join("summary.json"));
+        (summary, std::fs::read_to_string(work.join(name).join("trajectory.csv")).unwrap_or_default())
+    });
+    let summary: Value = serde_json::from_str(&summary.expect("summary.json")).unwrap();
+    (summary, report, trajectory)
+}
+
+/// `nuri validate --only A --only B ... --in-process --max-duration D` in a fresh folder; returns the report.
+fn validate_report(names: &[&str], max_duration: f64) -> String {
+    validate_run(names, max_duration, |_| ()).0
+}
+
+/// Run `nuri validate` on `names` in a fresh folder, let `read` look at its work folder, remove the folder.
+fn validate_run<T>(names: &[&str], max_duration: f64, read: impl FnOnce(&std::path::Path) -> T) -> (String, T) {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let dir = std::env::temp_dir().join(format!("nuri-validate-{name}-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("nuri-validate-{}-{}", names.join("+"), std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_nuri"))
-        .args(["validate", "--only", name, "--in-process", "--max-duration", &max_duration.to_string()])
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_nuri"));
+    cmd.arg("validate");
+    for n in names {
+        cmd.args(["--only", n]);
+    }
+    let out = cmd
+        .args(["--in-process", "--max-duration", &max_duration.to_string()])
         .arg("--scenarios")
         .arg(root.join("configs/scenarios"))
         .arg("--report")
@@ -32,13 +52,11 @@ fn validate_full(name: &str, max_duration: f64) -> (Value, String, String) {
         .output()
         .unwrap();
     let report = std::fs::read_to_string(dir.join("validation.md")).unwrap_or_default();
-    let summary = std::fs::read_to_string(dir.join("work").join(name).join("summary.json"));
-    let trajectory = std::fs::read_to_string(dir.join("work").join(name).join("trajectory.csv")).unwrap_or_default();
+    let got = read(&dir.join("work"));
     std::fs::remove_dir_all(&dir).unwrap();
     let code = out.status.code();
     assert!(code == Some(0) || code == Some(1), "validate failed to run: {}", String::from_utf8_lossy(&out.stderr));
-    let summary: Value = serde_json::from_str(&summary.expect("summary.json")).unwrap();
-    (summary, report, trajectory)
+    (report, got)
 }
 
 #[test]
@@ -82,26 +100,22 @@ fn fg_wingx_02_is_dynamically_stable_in_pitch() {
 }
 
 #[test]
+fn best_glide_ratios_keep_the_thesis_order_within_ten_percent_or_explained() {
+    // The alpha sweeps behind the "wings" rows do not need the flights: 1 s each.
+    let report = validate_report(&["fg-wingx-02-stability", "optimised-stable", "unstable-pid"], 1.0);
+    assert_eq!(verdict(&report, "wings", "best glide ratio, FG-WingX-02"), "pass", "{report}");
+    assert_eq!(verdict(&report, "wings", "best glide ratio, optimised stable"), "pass", "{report}");
+    // The unstable wing's 26 is XFLR's; the thesis's own Table 9 equilibrium glides at 21.0 (docs/thesis-wings.md).
+    assert_eq!(verdict(&report, "wings", "best glide ratio, unstable"), "explained (miss with a measured cause)", "{report}");
+    assert_eq!(verdict(&report, "wings", "order of the best glide ratios"), "pass", "{report}");
+}
+
+#[test]
 fn optimised_wing_misses_the_thesis_settling_time_for_a_measured_reason() {
-    // Table 8's start, 40 s (eight phugoid periods), beside the flight test (25 s): the optimised wing's phugoid is
-    // nearly undamped, as its linear model says, and the thesis's own bounds (FG-WingX-02's flight-test period on
-    // Cm_q, the homogeneous plate's least Iyy) leave the 50 s out of reach.
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let dir = std::env::temp_dir().join(format!("nuri-validate-settling-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let out = Command::new(env!("CARGO_BIN_EXE_nuri"))
-        .args(["validate", "--only", "phugoid-flight-test", "--only", "optimised-stable", "--in-process", "--max-duration", "40"])
-        .arg("--scenarios")
-        .arg(root.join("configs/scenarios"))
-        .arg("--report")
-        .arg(dir.join("validation.md"))
-        .arg("--work")
-        .arg(dir.join("work"))
-        .output()
-        .unwrap();
-    let report = std::fs::read_to_string(dir.join("validation.md")).unwrap_or_default();
-    std::fs::remove_dir_all(&dir).unwrap();
-    assert!(out.status.code().is_some(), "{}", String::from_utf8_lossy(&out.stderr));
+    // Table 8's start, 40 s (eight phugoid periods), beside the flight test (25 s needed): the optimised wing's
+    // phugoid is nearly undamped, as its linear model says, and the thesis's own bounds (FG-WingX-02's
+    // flight-test period on Cm_q, the homogeneous plate's least Iyy) leave the 50 s out of reach.
+    let report = validate_report(&["phugoid-flight-test", "optimised-stable"], 40.0);
     let row = report.lines().find(|l| l.starts_with("| optimised-stable | pitch stability")).expect("pitch row");
     assert!(row.ends_with("| explained (miss with a measured cause) |"), "{row}");
     let number = |after: &str| -> f64 {

@@ -95,6 +95,14 @@ const SCENARIOS: &[ScenarioSpec] = &[
         best_glide: Some(GlideRef { wing: "FG-WingX-02", thesis: 23.0, section: "6.1", flap_deg: -3.0, speed_mps: 7.0, equilibrium: None }),
     },
     ScenarioSpec {
+        name: "fg-wingx-02-spiral",
+        file: "fg-wingx-02-spiral",
+        force_velocity: None,
+        what: "FG-WingX-02 from Table 7 with 1 deg of sideslip for the thesis's numerical noise: the spiral mode over \
+               300 s (6.1.1)",
+        best_glide: None,
+    },
+    ScenarioSpec {
         name: "optimised-stable",
         file: "optimised-stable",
         force_velocity: None,
@@ -282,6 +290,9 @@ fn rows_for(name: &str, tr: &Trajectory, r: &FlightResults, lin: Option<&Linear>
         }
         "fg-wingx-02-stability" => {
             rows.push(pitch_stable_row(name, r, "dynamically stable (Figure 26)"));
+            rows.push(glide_row(name, r, 23.0));
+        }
+        "fg-wingx-02-spiral" => {
             let thesis = "spiral unstable, slow (6.1.1)";
             let fb = r.final_bank_rad.unwrap_or(f64::NAN) / DEG;
             rows.push(match &r.bank_divergence {
@@ -292,12 +303,21 @@ fn rows_for(name: &str, tr: &Trajectory, r: &FlightResults, lin: Option<&Linear>
                     format!("bank doubles every {:.1} s, {fb:.1} deg at the end", g.time_to_double_s),
                     Verdict::Report,
                 ),
-                None => row(name, "spiral mode", thesis, format!("no bank divergence ({fb:.2} deg at the end)"), Verdict::Report),
+                None => {
+                    let peak = tr.column("phi_rad").and_then(|phi| flight::signal::max_abs(t, phi).ok());
+                    let (p, tp) = peak.map_or((f64::NAN, f64::NAN), |(v, at)| (v / DEG, at));
+                    row(
+                        name,
+                        "spiral mode",
+                        thesis,
+                        format!("no bank divergence: the bank the sideslip starts (largest {p:.3} deg at {tp:.1} s) decays to {fb:.4} deg at the end"),
+                        Verdict::Report,
+                    )
+                }
             });
             if let Some(l) = lin {
                 rows.push(linear_spiral_row(name, thesis, l, None));
             }
-            rows.push(glide_row(name, r, 23.0));
         }
         "optimised-stable" => {
             rows.push(pitch_stable_row(name, r, "stable (6.2.1)"));
@@ -506,6 +526,18 @@ fn spiral_window(tr: &Trajectory) -> Option<(usize, usize)> {
     None
 }
 
+/// A spiral that decays: from a fifth of the record (the dive and the Dutch roll over) to its end, when |phi| is
+/// above 1e-5 rad there, falls at 95 % of the samples and at least halves.
+fn spiral_decay_window(tr: &Trajectory) -> Option<(usize, usize)> {
+    let phi = tr.column("phi_rad")?;
+    let (i0, i1) = (phi.len() / 5, phi.len().checked_sub(1)?);
+    if i1 < i0 + 10 || phi[i0].abs() < 1e-5 {
+        return None;
+    }
+    let falling = (i0..i1).filter(|&i| phi[i + 1].abs() < phi[i].abs()).count();
+    (falling as f64 >= 0.95 * (i1 - i0) as f64 && phi[i1].abs() < 0.5 * phi[i0].abs()).then_some((i0, i1))
+}
+
 /// Least-squares growth rate of ln|phi| over the window: (rate 1/s, R^2).
 fn bank_growth(tr: &Trajectory, (i0, i1): (usize, usize)) -> Option<(f64, f64)> {
     let (t, phi) = (tr.time(), tr.column("phi_rad")?);
@@ -537,7 +569,7 @@ fn linear_model(wing: &Path, opts: &aero::LoadOptions, out_dir: &Path, tr: &Traj
     }
     let mass = num(&plan["mass_kg"], "mass_kg")?;
     let t = tr.time();
-    let spiral = if before_s.is_some() { None } else { spiral_window(tr) };
+    let spiral = if before_s.is_some() { None } else { spiral_window(tr).or_else(|| spiral_decay_window(tr)) };
     let before = before_s.and_then(|tb| {
         let i1 = t.iter().position(|&x| x >= tb)?;
         (i1 > 1).then_some((0, i1 - 1))
@@ -627,7 +659,12 @@ fn linear_spiral_row(name: &str, thesis: &str, l: &Linear, r: Option<&FlightResu
         )),
     );
     if let Some((rate, r2, t0, t1)) = l.flight {
-        let _ = write!(s, "; flight: bank doubles in {:.1} s ({t0:.0}-{t1:.0} s, R^2 {r2:.3})", std::f64::consts::LN_2 / rate);
+        let _ = write!(
+            s,
+            "; flight: bank {} in {:.1} s ({t0:.0}-{t1:.0} s, R^2 {r2:.3})",
+            if rate > 0.0 { "doubles" } else { "halves" },
+            std::f64::consts::LN_2 / rate.abs()
+        );
     }
     if let Some(r) = r {
         let _ = write!(
@@ -1156,7 +1193,7 @@ const LONGITUDINAL_ROWS: &[(&str, &[f64])] =
     &[("phugoid-flight-test", &[0.19, 0.2]), ("fg-wingx-02-stability", &[]), ("optimised-stable", &[0.21, 0.22, 0.23, 0.24, 0.25])];
 
 /// Flights whose rows put the linear lateral model beside the flight.
-const LINEAR_ROWS: &[&str] = &["fg-wingx-02-stability", "unstable-pid", "unstable-curve-flight"];
+const LINEAR_ROWS: &[&str] = &["fg-wingx-02-spiral", "unstable-pid", "unstable-curve-flight"];
 
 pub fn run(args: Args) -> Result<i32> {
     let specs: Vec<&'static ScenarioSpec> =

@@ -144,6 +144,20 @@ fn p_only_loop_at_the_critical_gain_oscillates_near_the_thesis_period() {
     assert!(row.contains("(grows)"), "{row}");
 }
 
+#[test]
+fn fg_wingx_02_spiral_flown_decays_as_its_linear_model() {
+    // Table 7 with 1 deg of sideslip, 300 s: the bank's decay fitted on the flight against the linear lateral model
+    // of the same derivatives (Etkin & Reid), both measured by `nuri validate`. The thesis saw a slow divergence;
+    // Nuri's reconstruction is slowly convergent in the glide (docs/thesis-wings.md).
+    let report = validate_report(&["fg-wingx-02-spiral"], 300.0);
+    let row = report.lines().find(|l| l.starts_with("| fg-wingx-02-spiral | spiral mode: linear")).expect("row");
+    let after = |key: &str| -> f64 {
+        row.split(key).nth(1).unwrap_or_else(|| panic!("{key:?} not in {row}")).split(' ').next().unwrap().parse().unwrap()
+    };
+    let (model, flown) = (after("spiral halves in "), after("flight: bank halves in "));
+    assert!((flown / model - 1.0).abs() < 0.05, "flight {flown} s vs linear model {model} s: {row}");
+}
+
 /// The verdict cell of the report's row for `scenario` whose quantity starts with `quantity`.
 fn verdict<'a>(report: &'a str, scenario: &str, quantity: &str) -> &'a str {
     let prefix = format!("| {scenario} | {quantity}");

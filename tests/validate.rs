@@ -238,7 +238,9 @@ fn lateral_matrix(
 /// Cn_r < 0 for fins (the winglets) behind and above the CG.
 #[test]
 fn lateral_modes_of_the_pid_flight_match_the_linear_model() {
-    let (summary, report, csv) = validate_full("unstable-pid", 16.0);
+    // The PID flight with Nuri's default force (local velocity): its spiral doubles within the 16 s; the thesis's
+    // force (the scenario's own) makes it about 16 times slower.
+    let (summary, report, csv) = validate_full("unstable-pid-local", 16.0);
     let c = columns(
         &csv,
         &[

@@ -152,6 +152,14 @@ const SCENARIOS: &[ScenarioSpec] = &[
         }),
     },
     ScenarioSpec {
+        name: PID_LOCAL,
+        file: "unstable-pid",
+        force_velocity: Some("local"),
+        what: "the same PID flight with Nuri's default force (Kutta-Joukowski with the local velocity): its faster \
+               spiral",
+        best_glide: None,
+    },
+    ScenarioSpec {
         name: "unstable-ziegler-nichols",
         file: "unstable-ziegler-nichols",
         force_velocity: None,
@@ -179,6 +187,11 @@ const SCENARIOS: &[ScenarioSpec] = &[
 
 /// The curve flight flown with the local velocity in the force (reported beside the thesis's).
 const CURVE_LOCAL: &str = "unstable-curve-flight-local";
+/// The PID flight flown with the local velocity in the force (reported beside the thesis's).
+const PID_LOCAL: &str = "unstable-pid-local";
+
+/// The flights flown again with Nuri's own force beside the thesis's: their rows report, they do not judge.
+const LOCAL_VARIANTS: &[&str] = &[CURVE_LOCAL, PID_LOCAL];
 
 /// Mean of a column over rows `i0..=i1`.
 fn mean_over(tr: &Trajectory, name: &str, (i0, i1): (usize, usize)) -> Option<f64> {
@@ -276,7 +289,7 @@ const LONGITUDINAL_ROWS: &[(&str, &[f64])] =
     &[("phugoid-flight-test", &[0.19, 0.2]), ("fg-wingx-02-stability", &[]), ("optimised-stable", &[0.21, 0.22, 0.23, 0.24, 0.25])];
 
 /// Flights whose rows put the linear lateral model beside the flight.
-const LINEAR_ROWS: &[&str] = &["fg-wingx-02-spiral", "unstable-pid", "unstable-curve-flight"];
+const LINEAR_ROWS: &[&str] = &["fg-wingx-02-spiral", "unstable-pid", PID_LOCAL, "unstable-curve-flight"];
 
 pub fn run(args: Args) -> Result<i32> {
     let specs: Vec<&'static ScenarioSpec> =

@@ -186,7 +186,7 @@ pub(super) fn rows_for(name: &str, tr: &Trajectory, r: &FlightResults, lin: Opti
             });
         }
         "unstable-ziegler-nichols" => rows.push(critical_oscillation_row(name, tr)),
-        "unstable-pid" => {
+        "unstable-pid" | PID_LOCAL => {
             let held = r.pitch_divergence.is_none()
                 && r.pitch_oscillation.as_ref().is_none_or(|o| o.stability != Stability::Divergent)
                 && r.theta_settle_time_s.is_some();
@@ -240,7 +240,7 @@ pub(super) fn rows_for(name: &str, tr: &Trajectory, r: &FlightResults, lin: Opti
     {
         rows.push(row(name, "stall", "-", format!("{} episode(s), {:.2} s", s.events, s.time_s), Verdict::Report));
     }
-    if name == CURVE_LOCAL {
+    if LOCAL_VARIANTS.contains(&name) {
         // Nuri's own force beside the thesis's: what changes, not a second verdict on the same figure.
         for r in &mut rows {
             r.verdict = Verdict::Report;

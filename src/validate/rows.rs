@@ -338,26 +338,29 @@ pub(super) fn critical_oscillation_row(name: &str, tr: &Trajectory) -> Row {
     };
     let end = (0..t.len()).find(|&i| flaps.iter().any(|f| f[i].abs() >= 14.9 * DEG)).unwrap_or(t.len());
     match flight::signal::oscillation(&t[..end], &rate[..end], 1e-5, 0.02) {
-        Ok(o) => row(
-            name,
-            q,
-            th,
-            format!(
-                "period {:.3} s (periods {}) before an elevon reaches 15 deg at {:.2} s, amplitude x{:.2} per period \
-                 ({:?}); at {:.2} m/s the thesis's 0.14 s implies Iyy / |M_delta| x{:.2} of Nuri's",
-                o.mean_period_s,
-                list(&o.periods_s, 3),
-                t.get(end).copied().unwrap_or(f64::NAN),
-                o.amplitude_ratio_per_period,
-                o.stability,
-                v[0],
-                (0.14 / o.mean_period_s).powi(2)
+        Ok(o) => {
+            let trend = match o.stability {
+                Stability::Divergent => "grows",
+                Stability::Damped => "decays",
+                Stability::Neutral => "sustained",
+            };
+            row(
+                name,
+                q,
+                th,
+                format!(
+                    "period {:.3} s (periods {}) before an elevon reaches 15 deg at {:.2} s, amplitude x{:.2} per \
+                     period ({trend}); at {:.2} m/s the thesis's 0.14 s implies Iyy / |M_delta| x{:.2} of Nuri's",
+                    o.mean_period_s,
+                    list(&o.periods_s, 3),
+                    t.get(end).copied().unwrap_or(f64::NAN),
+                    o.amplitude_ratio_per_period,
+                    v[0],
+                    (0.14 / o.mean_period_s).powi(2)
+                ),
+                Verdict::Report,
             )
-            .replace("Divergent", "grows")
-            .replace("Damped", "decays")
-            .replace("Neutral", "sustained"),
-            Verdict::Report,
-        ),
+        }
         Err(e) => row(name, q, th, format!("no oscillation before the elevons saturate: {e}"), Verdict::Report),
     }
 }

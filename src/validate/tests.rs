@@ -148,3 +148,13 @@ fn prepare_makes_wing_absolute_and_caps_duration() {
     assert_eq!(t["rates"]["dynamics_hz"].as_integer(), Some(1000));
     assert_eq!(t["aero"]["force_velocity"].as_str(), Some("local"));
 }
+
+#[test]
+fn solve_monotonic_finds_the_crossing_of_rising_and_falling_functions() {
+    let x = solve_monotonic(1.0, 2.0, 2.0, |x| Some(x * x)).unwrap();
+    assert!((x - std::f64::consts::SQRT_2).abs() < 1e-12, "{x}");
+    let y = solve_monotonic(0.01, 1.0, 4.0, |k| Some(1.0 / k)).unwrap();
+    assert!((y - 0.25).abs() < 1e-12, "{y}");
+    assert_eq!(solve_monotonic(1.0, 2.0, 9.0, |x| Some(x * x)), None);
+    assert_eq!(solve_monotonic(1.0, 2.0, 2.0, |_| None), None);
+}

@@ -92,6 +92,16 @@ fn pid_holds_the_unstable_wing() {
 }
 
 #[test]
+fn pid_flight_with_the_thesis_force_damps_the_sideslip_and_stays_wings_level() {
+    // Table 9 over the whole 60 s with the thesis's force (the scenario's): the Dutch roll of the 3 deg start dies
+    // out (Figure 33) and the slow spiral (doubling in about 84 s) leaves the wing within a degree of wings level.
+    let (f, report) = validate("unstable-pid", 60.0);
+    assert_eq!(verdict(&report, "unstable-pid", "sideslip 3 deg at start"), "pass", "{report}");
+    let bank = f["final_bank_rad"].as_f64().unwrap().to_degrees();
+    assert!(bank.abs() < 1.0, "final bank {bank} deg: {report}");
+}
+
+#[test]
 fn fg_wingx_02_is_dynamically_stable_in_pitch() {
     // Table 7's start (theta -85 deg, 7 m/s): the phugoid decays (Figure 26).
     let (f, report) = validate("fg-wingx-02-stability", 25.0);

@@ -113,9 +113,11 @@ pub(super) fn longitudinal_at(
     };
     let reference = LongitudinalReference { speed, density, area: rf.area, chord: rf.chord, mass, gravity: g, flight_path: gamma, iyy };
     let modes = longitudinal::modes(&derivs, &reference).context("the longitudinal roots do not split into two pairs")?;
+    // About the plate's own centroid: the same for every CG of the sweep (parallel axes from the estimate's CG).
     let iyy_plate_min = if estimated {
-        let c = dynamics::mass::MassProperties::estimate_from_plates(mass, &model.panel_quads_body(), 0.0)?.centroid_body;
-        Some(iyy - mass * (c.x * c.x + c.z * c.z))
+        let e = dynamics::mass::MassProperties::estimate_from_plates(mass, &model.panel_quads_body(), 0.0)?;
+        let c = e.centroid_body;
+        Some(e.properties.inertia_body[(1, 1)] - mass * (c.x * c.x + c.z * c.z))
     } else {
         None
     };

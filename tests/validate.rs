@@ -33,7 +33,10 @@ fn validate_report(names: &[&str], max_duration: f64) -> String {
 /// Run `nuri validate` on `names` in a fresh folder, let `read` look at its work folder, remove the folder.
 fn validate_run<T>(names: &[&str], max_duration: f64, read: impl FnOnce(&std::path::Path) -> T) -> (String, T) {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let dir = std::env::temp_dir().join(format!("nuri-validate-{}-{}", names.join("+"), std::process::id()));
+    // Unique per call: two tests may fly the same scenario at the same time.
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let dir = std::env::temp_dir().join(format!("nuri-validate-{}-{}-{call}", names.join("+"), std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_nuri"));
